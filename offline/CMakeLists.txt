@@ -1,0 +1,20 @@
+add_library(protofind_offline STATIC
+  sources/labels.cpp sources/folder_source.cpp sources/http_source.cpp sources/model_server.cpp sources/fetch.cpp
+  database/shapes.cpp database/kitchen.cpp database/make_database.cpp
+  select/d2.cpp select/histogram_distance.cpp select/kmeans.cpp select/selection.cpp select/bench_selection.cpp
+  render/thumbnail.cpp render/contact_sheet.cpp
+  commands.cpp)
+protofind_target(protofind_offline)
+target_link_libraries(protofind_offline
+  PUBLIC protofind_formats_mesh protofind_common ${OpenCV_LIBS} TBB::tbb
+  PRIVATE PkgConfig::HTTPLIB ssl crypto)
+
+add_executable(protofind protofind_main.cpp)
+protofind_target(protofind)
+target_link_libraries(protofind PRIVATE protofind_offline)
+
+if(PROTOFIND_BUILD_BENCHMARKS)
+  add_executable(bench_d2 select/d2_bench.cpp)
+  protofind_target(bench_d2)
+  target_link_libraries(bench_d2 PRIVATE protofind_offline benchmark::benchmark)
+endif()

@@ -1,0 +1,164 @@
+#include "offline/commands.h"
+
+#include <csignal>
+#include <iostream>
+#include <thread>
+
+#include "common/error.h"
+#include "common/log.h"
+#include "formats/mesh_io.h"
+#include "offline/database/make_database.h"
+#include "offline/select/bench_selection.h"
+#include "offline/select/selection.h"
+#include "offline/sources/fetch.h"
+#include "offline/sources/model_server.h"
+
+namespace protofind {
+namespace {
+
+// Flags shared by every command that runs the selection.
+void AddSelectionFlags(CLI::App& app, SelectionOptions* o) {
+  app.add_option("--k", o->k, "clusters for k-means (the paper uses 4)")->capture_default_str()->check(CLI::Range(1, 100));
+  app.add_option("--distance", o->distance, "histogram distance: l1-pdf, l1-cdf, chi2, bhattacharyya")
+      ->capture_default_str()->check(CLI::IsMember({"l1-pdf", "l1-cdf", "chi2", "bhattacharyya"}));
+  app.add_option("--bins", o->d2.bins, "D2 histogram bins")->capture_default_str()->check(CLI::Range(8, 1024));
+  app.add_option("--pairs", o->d2.pairs, "D2 point pairs per model")->capture_default_str()->check(CLI::Range(1000, 100000000));
+  app.add_option("--d2-range", o->d2.range, "D2 histogram range in mean distances")->capture_default_str()->check(CLI::Range(1.0, 10.0));
+  app.add_option("--restarts", o->restarts, "k-means restarts")->capture_default_str()->check(CLI::Range(1, 10000));
+  app.add_option("--seed", o->seed, "seed for D2 sampling and k-means")->capture_default_str();
+  app.add_option("--grow", o->grow, "add models within grow x the median distance to the largest cluster's centre (0: plain largest cluster)")
+      ->capture_default_str()->check(CLI::Range(0.0, 10.0));
+}
+
+Command MakeDatabaseCommand(const std::string& cl) {
+  return {"make-database", "write a generated, labelled kitchen model database (catalog, models, truth)",
+          [cl](CLI::App& app) {
+            auto o = std::make_shared<MakeDatabaseOptions>();
+            app.add_option("--out", o->out, "output folder")->required();
+            app.add_option("--seed", o->seed, "random seed (same seed, same database)")->capture_default_str();
+            app.add_option("--instances-per-class", o->instances_per_class, "true models per object class")
+                ->capture_default_str()->check(CLI::Range(4, 500));
+            app.add_option("--outliers-per-kind", o->outliers_per_kind, "outlier models per kind and class")
+                ->capture_default_str()->check(CLI::Range(0, 100));
+            return [o, cl] {
+              const auto s = MakeDatabase(*o, cl);
+              std::cout << "database: " << o->out.string() << "\nmodels: " << s.models << " (" << s.outliers
+                        << " outliers), faces " << s.min_faces << "-" << s.max_faces << ", queries: " << s.queries
+                        << "\n";
+              PF_LOG_INFO("make-database: {} models in {:.1f} s", s.models, s.seconds);
+              return 0;
+            };
+          }};
+}
+
+Command FetchModelsCommand(const std::string& cl) {
+  return {"fetch-models", "rank a model source's models for a label and download the first N with a manifest",
+          [cl](CLI::App& app) {
+            auto o = std::make_shared<FetchOptions>();
+            app.add_option("--query", o->query, "the object's name, e.g. \"cooking pot\"")->required();
+            app.add_option("--source", o->source, "a model folder, or the http(s) address of a search service")->required();
+            app.add_option("--out", o->out, "output folder (manifest.json, models/)")->required();
+            app.add_option("--count", o->count, "how many results to take")->capture_default_str()->check(CLI::Range(1, 1000));
+            app.add_option("--labels", o->labels, "extra labels file, merged into the shipped one")->check(CLI::ExistingFile);
+            app.add_option("--cache-dir", o->cache_dir, "download cache (default: ~/.cache/protofind)");
+            app.add_flag("--no-cache", o->no_cache, "do not use a download cache");
+            return [o, cl] {
+              const auto s = FetchModels(*o, cl);
+              std::cout << "manifest: " << s.manifest.string() << "\nresults: " << s.results << ", fetched: " << s.fetched
+                        << ", left out: " << s.rejected << "\n";
+              PF_LOG_INFO("fetch-models: {} of {} models in {:.1f} s", s.fetched, s.results, s.seconds);
+              return s.fetched > 0 ? 0 : int(ExitCode::kNothingFound);
+            };
+          }};
+}
+
+std::atomic<ModelServer*> g_server{nullptr};
+
+Command ServeModelsCommand(const std::string&) {
+  return {"serve-models", "serve a model folder over the search protocol (Sketchfab Data API v3 shape)",
+          [](CLI::App& app) {
+            auto o = std::make_shared<ModelServerOptions>();
+            app.add_option("--root", o->root, "model folder (catalog.json or class folders)")->required();
+            app.add_option("--port", o->port, "TCP port; 0 picks a free one")->capture_default_str()->check(CLI::Range(0, 65535));
+            app.add_option("--host", o->host, "address to listen on")->capture_default_str();
+            app.add_option("--token", o->token, "require this API token (Authorization: Token ...)");
+            return [o] {
+              ModelServer server(*o, LabelSet::Default());
+              server.Bind();
+              std::cout << "listening: http://" << o->host << ":" << server.port() << std::endl;
+              g_server = &server;
+              std::signal(SIGINT, [](int) { if (auto* s = g_server.load()) s->Stop(); });
+              std::signal(SIGTERM, [](int) { if (auto* s = g_server.load()) s->Stop(); });
+              server.Serve();
+              g_server = nullptr;
+              PF_LOG_INFO("serve-models: stopped");
+              return 0;
+            };
+          }};
+}
+
+Command SelectModelsCommand(const std::string& cl) {
+  return {"select-models", "D2 shape distributions + k-means: keep the largest cluster of fetched models",
+          [cl](CLI::App& app) {
+            auto o = std::make_shared<SelectModelsOptions>();
+            app.add_option("--models", o->models, "manifest.json of fetch-models, or its folder")->required();
+            app.add_option("--out", o->out, "selection file to write (JSON)")->required();
+            app.add_option("--picture", o->picture, "contact sheet to write (PNG)");
+            app.add_option("--threads", o->threads, "threads (0: all cores)")->capture_default_str();
+            AddSelectionFlags(app, &o->selection);
+            return [o, cl] {
+              const auto s = SelectModels(*o, cl);
+              std::cout << "selection: " << o->out.string() << "\nmodels: " << s.loaded << " of " << s.models
+                        << " loaded, inliers: " << s.inliers << "\n";
+              if (!o->picture.empty()) std::cout << "picture: " << o->picture.string() << "\n";
+              PF_LOG_INFO("select-models: {} inliers of {} in {:.2f} s", s.inliers, s.loaded, s.seconds);
+              return 0;
+            };
+          }};
+}
+
+Command BenchSelectionCommand(const std::string& cl) {
+  return {"bench-selection", "run many queries against a generated database and score the inlier sets",
+          [cl](CLI::App& app) {
+            auto o = std::make_shared<BenchSelectionOptions>();
+            app.add_option("--database", o->database, "folder written by make-database")->required();
+            app.add_option("--queries", o->queries, "how many queries")->capture_default_str()->check(CLI::PositiveNumber);
+            app.add_option("--count", o->count, "results per query")->capture_default_str();
+            app.add_option("--json", o->json, "write the report here");
+            app.add_option("--threads", o->threads, "threads (0: all cores)")->capture_default_str();
+            AddSelectionFlags(app, &o->selection);
+            return [o, cl] {
+              BenchSelection(*o, std::cout, cl);
+              return 0;
+            };
+          }};
+}
+
+Command MeshInfoCommand(const std::string&) {
+  return {"mesh-info", "load a mesh file as every stage does and print what loading did",
+          [](CLI::App& app) {
+            auto o = std::make_shared<MeshLoadOptions>();
+            auto file = std::make_shared<std::string>();
+            app.add_option("file", *file, "mesh file")->required();
+            app.add_option("--units", o->units, "auto, m, cm, mm, in, ft, or metres per unit")->capture_default_str();
+            app.add_option("--up-axis", o->up_axis, "auto, +x, -x, +y, -y, +z, -z")->capture_default_str();
+            return [o, file] {
+              const LoadedMesh m = LoadMesh(*file, *o);
+              const AxisBox box = BoundingBox(m.mesh);
+              nlohmann::json j = m.report.ToJson();
+              j["size_m"] = {box.size().x(), box.size().y(), box.size().z()};
+              j["area_m2"] = SurfaceArea(m.mesh);
+              std::cout << j.dump(2) << "\n";
+              return 0;
+            };
+          }};
+}
+
+}  // namespace
+
+std::vector<Command> OfflineCommands(const std::string& cl) {
+  return {MakeDatabaseCommand(cl), FetchModelsCommand(cl), SelectModelsCommand(cl), BenchSelectionCommand(cl),
+          ServeModelsCommand(cl), MeshInfoCommand(cl)};
+}
+
+}  // namespace protofind

@@ -1,0 +1,24 @@
+#pragma once
+// The contact sheet of a selection: one row per cluster, the inlier cluster first, each model as
+// a shaded thumbnail with its name (like Figs. 3 and 4 of Klank et al. 2009).
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "common/mesh.h"
+
+namespace protofind {
+
+struct SheetEntry {
+  const Mesh* mesh;
+  std::string name;
+  int cluster;
+  bool inlier;
+  double distance_to_centre;
+};
+
+// Writes a PNG (through a temporary name). OutputError naming the path on failure.
+void WriteContactSheet(const std::filesystem::path& path, const std::vector<SheetEntry>& entries,
+                       const std::string& title);
+
+}  // namespace protofind

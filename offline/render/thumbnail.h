@@ -1,0 +1,20 @@
+#pragma once
+// A small z-buffered software rasteriser for pictures of meshes (contact sheets, side-by-sides):
+// no window, no GPU, same pixels on every machine.
+#include <opencv2/core.hpp>
+
+#include "common/mesh.h"
+
+namespace protofind {
+
+struct ThumbnailOptions {
+  int size_px = 160;                  // square picture
+  double azimuth_deg = -35.0;         // camera direction around the z axis
+  double elevation_deg = 25.0;        // above the xy-plane
+  cv::Scalar colour = {200, 170, 120};  // BGR of the surface
+};
+
+// A shaded, orthographic picture of the whole mesh, fitted to the frame (BGR, 8 bit).
+cv::Mat RenderThumbnail(const Mesh& mesh, const ThumbnailOptions& options = {});
+
+}  // namespace protofind

@@ -1,0 +1,1 @@
+# The online matcher (match-online) arrives with issue 6.

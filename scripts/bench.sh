@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Builds protofind and runs the benchmarks, printing their figures. Not part of the test run.
+#   scripts/bench.sh [OUT_DIR]     (default: build/bench)
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+build=${PROTOFIND_BUILD_DIR:-$root/build}
+out=${1:-$build/bench}
+"$root/scripts/build.sh" >/dev/null
+mkdir -p "$out"
+
+echo "== D2 shape distribution, 16k triangles (bar: 100 ms)"
+"$build/offline/bench_d2" --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+
+echo
+echo "== inlier selection on a generated database, 78 queries (bar: precision >= 0.90, recall >= 0.80)"
+"$build/offline/protofind" --log-level warn make-database --out "$out/database" --seed 1 >/dev/null
+"$build/offline/protofind" --log-level warn bench-selection --database "$out/database" --queries 78 \
+  --json "$out/bench_selection.json" | tail -8

@@ -1,0 +1,23 @@
+include(GoogleTest)
+
+# One test binary per layer; each test case becomes its own ctest entry.
+function(protofind_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  protofind_target(${name})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    PROTOFIND_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
+    PROTOFIND_BIN="$<TARGET_FILE:protofind>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+protofind_test(test_common SOURCES common/hash_test.cpp common/files_test.cpp common/mesh_test.cpp
+  LIBS protofind_common)
+protofind_test(test_formats SOURCES formats/mesh_io_test.cpp
+  LIBS protofind_formats_mesh)
+protofind_test(test_offline SOURCES offline/labels_test.cpp offline/d2_test.cpp offline/kmeans_test.cpp
+  offline/database_test.cpp offline/http_test.cpp offline/cli_test.cpp
+  LIBS protofind_offline PkgConfig::HTTPLIB ssl crypto)
+add_dependencies(test_offline protofind)

@@ -1,0 +1,83 @@
+// The protofind command line as a user meets it: exit codes, messages, and the stages chained.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "common/files.h"
+#include "test_util.h"
+
+namespace protofind {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::Protofind;
+using testing::RunCommand;
+
+TEST(Cli, VersionHelpAndUsageErrors) {
+  const auto v = RunCommand(Protofind() + " --version");
+  EXPECT_EQ(v.exit_code, 0);
+  EXPECT_NE(v.output.find("protofind 0."), std::string::npos) << v.output;
+  EXPECT_EQ(RunCommand(Protofind()).exit_code, 2) << "no subcommand";
+  for (const std::string cmd : {"make-database", "fetch-models", "select-models", "bench-selection", "serve-models", "mesh-info"}) {
+    const auto h = RunCommand(Protofind() + " " + cmd + " --help");
+    EXPECT_EQ(h.exit_code, 0) << cmd;
+    EXPECT_NE(h.output.find("--"), std::string::npos) << cmd;
+  }
+  const auto bad = RunCommand(Protofind() + " select-models --models x --out y --k 0");
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--k"), std::string::npos) << bad.output;
+  EXPECT_EQ(RunCommand(Protofind() + " fetch-models --query mug --out /tmp/x").exit_code, 2) << "--source is required";
+  EXPECT_EQ(RunCommand(Protofind() + " --log-level chatty mesh-info /dev/null").exit_code, 2);
+}
+
+TEST(Cli, BadInputsNameTheFile) {
+  testing::TempDir dir;
+  const auto missing = RunCommand(Protofind() + " fetch-models --query mug --source " + (dir / "nowhere").string() +
+                           " --out " + (dir / "o").string());
+  EXPECT_EQ(missing.exit_code, 3) << missing.output;
+  EXPECT_NE(missing.output.find("nowhere"), std::string::npos) << missing.output;
+
+  WriteFileAtomic(dir / "broken.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0\n");
+  const auto corrupt = RunCommand(Protofind() + " mesh-info " + (dir / "broken.stl").string());
+  EXPECT_EQ(corrupt.exit_code, 3) << corrupt.output;
+  EXPECT_NE(corrupt.output.find("broken.stl"), std::string::npos) << corrupt.output;
+
+  WriteFileAtomic(dir / "manifest.json", "{\"format\": \"protofind-models\", \"models\": 3}");
+  const auto damaged = RunCommand(Protofind() + " select-models --models " + (dir / "manifest.json").string() + " --out " +
+                           (dir / "sel.json").string());
+  EXPECT_EQ(damaged.exit_code, 3) << damaged.output;
+  EXPECT_FALSE(fs::exists(dir / "sel.json"));
+}
+
+TEST(Cli, NameToSelectionEndToEnd) {
+  testing::TempDir dir;
+  const std::string pf = Protofind() + " --log-level warn ";
+  ASSERT_EQ(RunCommand(pf + "make-database --out " + (dir / "db").string()).exit_code, 0);
+  const auto fetch = RunCommand(pf + "fetch-models --query 'coffee mug' --source " + (dir / "db").string() + " --out " +
+                         (dir / "mugs").string() + " --no-cache");
+  ASSERT_EQ(fetch.exit_code, 0) << fetch.output;
+  const auto select = RunCommand(pf + "select-models --models " + (dir / "mugs").string() + " --out " +
+                          (dir / "sel.json").string() + " --picture " + (dir / "sheet.png").string());
+  ASSERT_EQ(select.exit_code, 0) << select.output;
+  const auto sel = nlohmann::json::parse(ReadFileBytes(dir / "sel.json"));
+  EXPECT_EQ(sel["format"], "protofind-selection");
+  EXPECT_EQ(sel["label"], "mug");
+  EXPECT_EQ(sel["models"].size(), 12u);
+  EXPECT_EQ(sel["distance_matrix"].size(), 12u);
+  EXPECT_EQ(sel["manifest_sha256"].get<std::string>().size(), 64u);
+  EXPECT_EQ(sel["options"]["k"], 4);
+  int inliers = 0;
+  for (const auto& m : sel["models"]) inliers += m["inlier"].get<bool>();
+  EXPECT_GE(inliers, 4);
+  EXPECT_LT(inliers, 12);
+  EXPECT_GT(fs::file_size(dir / "sheet.png"), 10000u);
+
+  // A later run that fails keeps the earlier result.
+  const std::string before = ReadFileBytes(dir / "sel.json");
+  WriteFileAtomic(dir / "mugs" / "manifest.json", "not json");
+  EXPECT_EQ(RunCommand(pf + "select-models --models " + (dir / "mugs").string() + " --out " + (dir / "sel.json").string()).exit_code, 3);
+  EXPECT_EQ(ReadFileBytes(dir / "sel.json"), before);
+}
+
+}  // namespace
+}  // namespace protofind
