@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <map>
+#include <algorithm>
 
 #include "common/error.h"
 #include "common/files.h"
@@ -13,15 +14,14 @@
 namespace protofind {
 
 void WriteContactSheet(const std::filesystem::path& path, const std::vector<SheetEntry>& entries,
-                       const std::string& title) {
+                       int inlier_cluster, const std::string& title) {
   const int tile = 150, label_h = 34, title_h = 36, margin = 6, row_label_w = 110;
   std::map<int, std::vector<const SheetEntry*>> rows;
   for (const auto& e : entries) rows[e.cluster].push_back(&e);
   std::vector<int> order;
   for (const auto& [c, v] : rows) order.push_back(c);
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    const bool ia = rows[a].front()->inlier, ib = rows[b].front()->inlier;
-    if (ia != ib) return ia;
+    if ((a == inlier_cluster) != (b == inlier_cluster)) return a == inlier_cluster;
     return rows[a].size() > rows[b].size();
   });
   std::size_t cols = 1;
@@ -36,10 +36,15 @@ void WriteContactSheet(const std::filesystem::path& path, const std::vector<Shee
     std::sort(members.begin(), members.end(), [](const SheetEntry* a, const SheetEntry* b) {
       return a->distance_to_centre < b->distance_to_centre;
     });
-    const bool inlier = members.front()->inlier;
+    const bool inlier = c == inlier_cluster;
+    const auto joined = std::count_if(members.begin(), members.end(), [](const SheetEntry* e) { return e->inlier; });
     cv::putText(sheet, "cluster " + std::to_string(c), {margin, y + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0}, 1, cv::LINE_AA);
     cv::putText(sheet, inlier ? "INLIERS" : "outliers", {margin, y + 42}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
                 inlier ? cv::Scalar(0, 140, 0) : cv::Scalar(0, 0, 190), 1, cv::LINE_AA);
+    if (!inlier && joined > 0) {
+      cv::putText(sheet, std::to_string(joined) + " joined", {margin, y + 64}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                  cv::Scalar(0, 140, 0), 1, cv::LINE_AA);
+    }
     int x = row_label_w;
     for (const SheetEntry* e : members) {
       ThumbnailOptions o;

@@ -18,7 +18,9 @@ struct SheetEntry {
 };
 
 // Writes a PNG (through a temporary name). OutputError naming the path on failure.
+// `inlier_cluster` heads the sheet; members of other clusters that joined the inliers keep
+// their cluster's row and get an inlier frame.
 void WriteContactSheet(const std::filesystem::path& path, const std::vector<SheetEntry>& entries,
-                       const std::string& title);
+                       int inlier_cluster, const std::string& title);
 
 }  // namespace protofind

@@ -165,6 +165,7 @@ SelectModelsSummary SelectModels(const SelectModelsOptions& options, const std::
                           {"faces", it.mesh.mesh.num_faces()},
                           {"cluster", sel.cluster[k]},
                           {"distance_to_centre", sel.distance_to_centre[k]},
+                          {"distance_to_inlier_centre", sel.distance_to_inlier_centre[k]},
                           {"inlier", bool(sel.inlier[k])},
                           {"mean_distance_m", it.d2.mean_distance_m},
                           {"mode_distance_m", it.d2.mode_distance_m},
@@ -189,13 +190,14 @@ SelectModelsSummary SelectModels(const SelectModelsOptions& options, const std::
       {"query", manifest.value("query", "")},
       {"label", manifest.value("label", "")},
       {"inlier_cluster", sel.inlier_cluster},
+      {"inlier_radius", sel.inlier_radius},
       {"cluster_sizes", sel.cluster_sizes},
       {"models", out_models},
       {"failed", failed},
       {"distance_matrix", sel.distance_matrix}};
   WriteFileAtomic(options.out, doc.dump(1));
   if (!options.picture.empty()) {
-    WriteContactSheet(options.picture, sheet, "query: " + manifest.value("query", std::string("?")) + "   (" +
+    WriteContactSheet(options.picture, sheet, sel.inlier_cluster, "query: " + manifest.value("query", std::string("?")) + "   (" +
                                                   std::to_string(summary.inliers) + " of " + std::to_string(loaded.size()) +
                                                   " selected)");
   }

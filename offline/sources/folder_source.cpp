@@ -66,9 +66,9 @@ ModelRecord ModelRecord::FromJson(const nlohmann::json& j, const std::string& wh
 
 double RelevanceScore(const ModelRecord& record, const std::vector<std::string>& phrases,
                       const std::vector<std::string>& qualifiers) {
-  const auto name_tokens = Tokenize(record.name);
+  const auto name_tokens = MatchTokens(record.name);
   std::vector<std::vector<std::string>> tag_tokens;
-  for (const auto& t : record.tags) tag_tokens.push_back(Tokenize(t));
+  for (const auto& t : record.tags) tag_tokens.push_back(MatchTokens(t));
   auto contains = [](const std::vector<std::string>& hay, const std::vector<std::string>& needle) {
     if (needle.empty() || needle.size() > hay.size()) return false;
     for (std::size_t i = 0; i + needle.size() <= hay.size(); ++i) {
@@ -78,7 +78,7 @@ double RelevanceScore(const ModelRecord& record, const std::vector<std::string>&
   };
   double best = 0.0;
   for (const auto& p : phrases) {
-    const auto words = Tokenize(p);
+    const auto words = MatchTokens(p);
     if (contains(name_tokens, words)) best = std::max(best, 3.0);
     for (const auto& t : tag_tokens) {
       if (contains(t, words)) best = std::max(best, 2.0);
@@ -86,8 +86,9 @@ double RelevanceScore(const ModelRecord& record, const std::vector<std::string>&
   }
   if (best == 0.0) return 0.0;
   for (const auto& q : qualifiers) {
-    bool found = contains(name_tokens, {q});
-    for (const auto& t : tag_tokens) found = found || contains(t, {q});
+    const std::vector<std::string> word = {Singular(q)};
+    bool found = contains(name_tokens, word);
+    for (const auto& t : tag_tokens) found = found || contains(t, word);
     if (found) best += 0.5;
   }
   return best;

@@ -27,6 +27,25 @@ std::vector<std::string> Tokenize(const std::string& text) {
   return out;
 }
 
+std::string Singular(const std::string& w) {
+  auto ends = [&](const char* suffix) {
+    const std::size_t n = std::char_traits<char>::length(suffix);
+    return w.size() > n && w.compare(w.size() - n, n, suffix) == 0;
+  };
+  if (w.size() <= 3) return w;
+  if (ends("sses") || ends("shes") || ends("ches") || ends("xes")) return w.substr(0, w.size() - 2);
+  if (ends("ies") && w.size() > 4) return w.substr(0, w.size() - 3) + "y";
+  if (ends("ss") || ends("us") || ends("is")) return w;
+  if (ends("s")) return w.substr(0, w.size() - 1);
+  return w;
+}
+
+std::vector<std::string> MatchTokens(const std::string& text) {
+  auto t = Tokenize(text);
+  for (auto& w : t) w = Singular(w);
+  return t;
+}
+
 std::string JoinTokens(const std::vector<std::string>& tokens) {
   std::string s;
   for (const auto& t : tokens) s += (s.empty() ? "" : " ") + t;
@@ -116,7 +135,7 @@ bool LabelSet::Match(const std::vector<std::string>& q, std::string* label, std:
     std::vector<std::string> candidates = {n};
     candidates.insert(candidates.end(), l.synonyms.begin(), l.synonyms.end());
     for (const auto& c : candidates) {
-      const auto words = Tokenize(c);
+      const auto words = MatchTokens(c);
       // Longest phrase wins; among equals, the label's own name before a synonym, then by name.
       if (words.size() > best && FindPhrase(q, words) != std::string::npos) {
         best = words.size();
@@ -130,11 +149,11 @@ bool LabelSet::Match(const std::vector<std::string>& q, std::string* label, std:
 
 std::string LabelSet::Resolve(const std::string& query) const {
   std::string label, phrase;
-  return Match(Tokenize(query), &label, &phrase) ? label : std::string();
+  return Match(MatchTokens(query), &label, &phrase) ? label : std::string();
 }
 
 std::vector<std::string> LabelSet::SearchPhrases(const std::string& query) const {
-  const auto q = Tokenize(query);
+  const auto q = MatchTokens(query);
   std::string label, phrase;
   if (!Match(q, &label, &phrase)) return {JoinTokens(q)};
   std::vector<std::string> out;
@@ -159,10 +178,10 @@ std::vector<std::string> LabelSet::SearchPhrases(const std::string& query) const
 }
 
 std::vector<std::string> LabelSet::Qualifiers(const std::string& query) const {
-  auto q = Tokenize(query);
+  auto q = MatchTokens(query);
   std::string label, phrase;
   if (!Match(q, &label, &phrase)) return {};
-  const auto words = Tokenize(phrase);
+  const auto words = MatchTokens(phrase);
   const auto pos = FindPhrase(q, words);
   q.erase(q.begin() + std::ptrdiff_t(pos), q.begin() + std::ptrdiff_t(pos + words.size()));
   return q;

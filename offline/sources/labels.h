@@ -11,6 +11,11 @@ namespace protofind {
 // Lower case, words split on anything not a letter or digit ("Coffee-Mug 2" -> coffee mug 2).
 std::vector<std::string> Tokenize(const std::string& text);
 std::string JoinTokens(const std::vector<std::string>& tokens);
+// English plural to singular for matching ("cups" -> "cup", "glasses" -> "glass", "dishes" ->
+// "dish"); other words unchanged ("glass", "bus").
+std::string Singular(const std::string& word);
+// Tokenize, then Singular on every word: what names, tags and queries are compared as.
+std::vector<std::string> MatchTokens(const std::string& text);
 
 struct Label {
   std::string name;                   // canonical, lower case ("cooking pot")

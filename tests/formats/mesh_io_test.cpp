@@ -36,6 +36,8 @@ struct Case {
   std::string up;
 };
 
+void PrintTo(const Case& c, std::ostream* os) { *os << c.ext << " " << c.metres_per_unit << " m/unit " << c.up; }
+
 class FormatTest : public ::testing::TestWithParam<Case> {};
 
 // Formats that state their unit and up axis come back canonical with "auto".

@@ -22,6 +22,7 @@ TEST(Labels, ResolveSynonymsAndQualifiers) {
   EXPECT_EQ(labels.Resolve("Saucepan"), "cooking pot");
   EXPECT_EQ(labels.Resolve("cast iron skillet"), "frying pan");
   EXPECT_EQ(labels.Resolve("giraffe"), "");
+  EXPECT_EQ(labels.Resolve("YCB cups"), "cup");
   EXPECT_EQ(labels.Qualifiers("large white coffee mug"), (std::vector<std::string>{"large", "white"}));
 }
 
@@ -88,6 +89,26 @@ TEST(Ranking, NameBeatsTagsQualifiersCountPopularityBreaksTies) {
   EXPECT_EQ(ranked[2].uid, "e");  // more popular than b
   EXPECT_EQ(ranked[3].uid, "b");
   EXPECT_EQ(RankRecords(r, labels, "white mug", 2).size(), 2u);
+}
+
+}  // namespace
+}  // namespace protofind
+
+namespace protofind {
+namespace {
+
+TEST(Labels, PluralsMatchTheirSingular) {
+  EXPECT_EQ(Singular("cups"), "cup");
+  EXPECT_EQ(Singular("glasses"), "glass");
+  EXPECT_EQ(Singular("glass"), "glass");
+  EXPECT_EQ(Singular("dishes"), "dish");
+  EXPECT_EQ(Singular("knives"), "knive");  // irregular plurals are not handled
+  EXPECT_EQ(Singular("bus"), "bus");
+  ModelRecord r;
+  r.uid = "ycb-065-a";
+  r.name = "065-a_cups";
+  r.tags = {"cups"};
+  EXPECT_GT(RelevanceScore(r, {"cup"}, {}), 0.0);
 }
 
 }  // namespace
