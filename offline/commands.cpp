@@ -1,5 +1,7 @@
 #include "offline/commands.h"
 
+#include <pthread.h>
+
 #include <csignal>
 #include <iostream>
 #include <thread>
@@ -72,8 +74,6 @@ Command FetchModelsCommand(const std::string& cl) {
           }};
 }
 
-std::atomic<ModelServer*> g_server{nullptr};
-
 Command ServeModelsCommand(const std::string&) {
   return {"serve-models", "serve a model folder over the search protocol (Sketchfab Data API v3 shape)",
           [](CLI::App& app) {
@@ -83,14 +83,21 @@ Command ServeModelsCommand(const std::string&) {
             app.add_option("--host", o->host, "address to listen on")->capture_default_str();
             app.add_option("--token", o->token, "require this API token (Authorization: Token ...)");
             return [o] {
+              // Ctrl-C / SIGTERM are taken by sigwait on this thread, not by a handler, so that
+              // stopping the server happens outside signal context.
+              sigset_t stop_signals;
+              sigemptyset(&stop_signals);
+              sigaddset(&stop_signals, SIGINT);
+              sigaddset(&stop_signals, SIGTERM);
+              pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
               ModelServer server(*o, LabelSet::Default());
               server.Bind();
               std::cout << "listening: http://" << o->host << ":" << server.port() << std::endl;
-              g_server = &server;
-              std::signal(SIGINT, [](int) { if (auto* s = g_server.load()) s->Stop(); });
-              std::signal(SIGTERM, [](int) { if (auto* s = g_server.load()) s->Stop(); });
-              server.Serve();
-              g_server = nullptr;
+              std::thread serving([&server] { server.Serve(); });
+              int signal_number = 0;
+              sigwait(&stop_signals, &signal_number);
+              server.Stop();
+              serving.join();
               PF_LOG_INFO("serve-models: stopped");
               return 0;
             };

@@ -81,3 +81,44 @@ TEST(Cli, NameToSelectionEndToEnd) {
 
 }  // namespace
 }  // namespace protofind
+
+#include <csignal>
+#include <cstdio>
+
+namespace protofind {
+namespace {
+
+TEST(Cli, ServeModelsThenFetchOverHttpThenStopOnSigterm) {
+  testing::TempDir dir;
+  const std::string pf = testing::Protofind() + " --log-level warn ";
+  ASSERT_EQ(testing::RunCommand(pf + "make-database --instances-per-class 5 --outliers-per-kind 1 --out " + (dir / "db").string()).exit_code, 0);
+  // The shell prints its pid, then becomes the server.
+  FILE* server = popen(("sh -c 'echo $$; exec " + pf + "serve-models --port 0 --root " + (dir / "db").string() + "' 2>/dev/null").c_str(), "r");
+  ASSERT_NE(server, nullptr);
+  char line[256];
+  ASSERT_NE(std::fgets(line, sizeof(line), server), nullptr);
+  const pid_t pid = std::stoi(line);
+  ASSERT_NE(std::fgets(line, sizeof(line), server), nullptr);
+  std::string listening = line;
+  ASSERT_EQ(listening.rfind("listening: ", 0), 0u) << listening;
+  const std::string url = listening.substr(11, listening.find_last_not_of("\r\n") - 10);
+
+  const auto fetch = testing::RunCommand(pf + "fetch-models --query bowl --source " + url + " --out " + (dir / "bowls").string() +
+                                         " --cache-dir " + (dir / "cache").string());
+  EXPECT_EQ(fetch.exit_code, 0) << fetch.output;
+  const auto manifest = nlohmann::json::parse(ReadFileBytes(dir / "bowls" / "manifest.json"));
+  EXPECT_EQ(manifest["source"], url);
+  EXPECT_GE(manifest["models"].size(), 6u);
+
+  ::kill(pid, SIGTERM);
+  const int status = pclose(server);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "serve-models must stop cleanly on SIGTERM";
+
+  // With the server gone, the client says so and names the address.
+  const auto down = testing::RunCommand(pf + "fetch-models --query bowl --source " + url + " --out " + (dir / "x").string() + " --no-cache");
+  EXPECT_EQ(down.exit_code, 5) << down.output;
+  EXPECT_NE(down.output.find(url), std::string::npos) << down.output;
+}
+
+}  // namespace
+}  // namespace protofind
