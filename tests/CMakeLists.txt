@@ -21,3 +21,5 @@ protofind_test(test_offline SOURCES offline/labels_test.cpp offline/d2_test.cpp 
   offline/database_test.cpp offline/http_test.cpp offline/cli_test.cpp
   LIBS protofind_offline PkgConfig::HTTPLIB ssl crypto)
 add_dependencies(test_offline protofind)
+protofind_test(test_online SOURCES online/gradient_pyramid_test.cpp
+  LIBS protofind_online)

@@ -1,0 +1,88 @@
+#include "online/search/gradient_pyramid.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+
+#include "common/error.h"
+
+namespace protofind {
+
+void GradientPyramidOptions::Check() const {
+  if (levels < 1 || levels > 10) throw UsageError("levels: " + std::to_string(levels) + " is outside [1, 10]");
+  if (!(min_contrast >= 0.f)) throw UsageError("min_contrast: must be >= 0");
+}
+
+int OrientationBin(double angle_rad) {
+  double a = std::fmod(angle_rad, M_PI);
+  if (a < 0) a += M_PI;
+  return int(std::floor(a / (M_PI / kOrientationBins) + 0.5)) % kOrientationBins;
+}
+
+namespace {
+
+GradientLevel Gradients(const cv::Mat& image, float min_contrast) {
+  GradientLevel level;
+  std::vector<cv::Mat> channels;
+  cv::split(image, channels);
+  cv::Mat best_dx, best_dy, best_mag;
+  for (const cv::Mat& c : channels) {
+    cv::Mat dx, dy;
+    // Divided by 8 so that a step of h grey levels gives a magnitude of about h / 2 per pixel
+    // over the 3-pixel Sobel support, independent of the kernel's weights.
+    cv::Sobel(c, dx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+    cv::Sobel(c, dy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+    cv::Mat mag;
+    cv::magnitude(dx, dy, mag);
+    if (best_mag.empty()) {
+      best_dx = dx;
+      best_dy = dy;
+      best_mag = mag;
+    } else {
+      const cv::Mat stronger = mag > best_mag;
+      dx.copyTo(best_dx, stronger);
+      dy.copyTo(best_dy, stronger);
+      mag.copyTo(best_mag, stronger);
+    }
+  }
+  level.magnitude = best_mag;
+  level.angle.create(image.size(), CV_32F);
+  level.bins.create(image.size(), CV_8U);
+  for (int y = 0; y < image.rows; ++y) {
+    const float* gx = best_dx.ptr<float>(y);
+    const float* gy = best_dy.ptr<float>(y);
+    const float* m = best_mag.ptr<float>(y);
+    float* a = level.angle.ptr<float>(y);
+    uchar* b = level.bins.ptr<uchar>(y);
+    for (int x = 0; x < image.cols; ++x) {
+      double t = std::atan2(double(gy[x]), double(gx[x]));
+      if (t < 0) t += M_PI;
+      if (t >= M_PI) t -= M_PI;
+      a[x] = float(t);
+      b[x] = m[x] >= min_contrast && m[x] > 0.f ? uchar(1u << OrientationBin(t)) : uchar(0);
+    }
+  }
+  return level;
+}
+
+}  // namespace
+
+std::vector<GradientLevel> BuildGradientPyramid(const cv::Mat& image, const GradientPyramidOptions& options) {
+  options.Check();
+  if (image.empty()) throw InputError("gradient pyramid: the image is empty");
+  if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
+    throw InputError("gradient pyramid: expected an 8-bit grey or BGR image, got type " + std::to_string(image.type()));
+  }
+  std::vector<GradientLevel> out;
+  cv::Mat current = image;
+  for (int l = 0; l < options.levels; ++l) {
+    out.push_back(Gradients(current, options.min_contrast));
+    if (current.cols / 2 < 8 || current.rows / 2 < 8) break;
+    cv::Mat next;
+    cv::pyrDown(current, next);
+    current = next;
+  }
+  return out;
+}
+
+}  // namespace protofind

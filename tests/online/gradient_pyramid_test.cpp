@@ -1,0 +1,72 @@
+#include "online/search/gradient_pyramid.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+
+#include "common/error.h"
+
+namespace protofind {
+namespace {
+
+cv::Mat Step(double angle_rad, uchar a, uchar b) {
+  // The grey level changes from a to b across a line through the centre with normal angle_rad,
+  // with a soft (anti-aliased) edge, as a lens gives.
+  cv::Mat img(64, 64, CV_8U);
+  const double nx = std::cos(angle_rad), ny = std::sin(angle_rad);
+  for (int y = 0; y < 64; ++y) {
+    for (int x = 0; x < 64; ++x) {
+      const double t = 0.5 + 0.5 * std::tanh(((x - 31.5) * nx + (y - 31.5) * ny) / 1.2);
+      img.at<uchar>(y, x) = cv::saturate_cast<uchar>(a + (b - a) * t);
+    }
+  }
+  return img;
+}
+
+TEST(GradientPyramid, DirectionIgnoresPolarity) {
+  for (int k = 0; k < 8; ++k) {
+    const double angle = k * M_PI / 8;
+    for (bool flip : {false, true}) {
+      const cv::Mat img = flip ? Step(angle, 200, 40) : Step(angle, 40, 200);
+      const auto levels = BuildGradientPyramid(img, {1, 10.f});
+      // The strongest pixel lies on the edge; its direction is the edge normal, mod pi.
+      cv::Point at;
+      cv::minMaxLoc(levels[0].magnitude, nullptr, nullptr, nullptr, &at);
+      const float a = levels[0].angle.at<float>(at);
+      const double diff = std::abs(std::remainder(a - angle, M_PI));
+      EXPECT_LT(diff, 0.12) << "k=" << k << " flip=" << flip;
+      EXPECT_EQ(levels[0].bins.at<uchar>(at), 1u << k) << "k=" << k << " flip=" << flip;
+    }
+  }
+}
+
+TEST(GradientPyramid, WeakGradientsHaveNoDirection) {
+  const auto strong = BuildGradientPyramid(Step(0, 100, 140), {1, 10.f});
+  const auto weak = BuildGradientPyramid(Step(0, 100, 104), {1, 10.f});
+  EXPECT_GT(cv::countNonZero(strong[0].bins), 0);
+  EXPECT_EQ(cv::countNonZero(weak[0].bins), 0);
+  // A flat image has no direction anywhere.
+  EXPECT_EQ(cv::countNonZero(BuildGradientPyramid(cv::Mat(32, 32, CV_8U, cv::Scalar(77)))[0].bins), 0);
+}
+
+TEST(GradientPyramid, LevelsHalveAndStopAtSmallSizes) {
+  const auto levels = BuildGradientPyramid(cv::Mat(480, 640, CV_8UC3, cv::Scalar(1, 2, 3)), {4, 10.f});
+  ASSERT_EQ(levels.size(), 4u);
+  EXPECT_EQ(levels[1].bins.size(), cv::Size(320, 240));
+  EXPECT_EQ(levels[3].bins.size(), cv::Size(80, 60));
+  EXPECT_EQ(BuildGradientPyramid(cv::Mat(20, 20, CV_8U, cv::Scalar(0)), {6, 10.f}).size(), 2u);
+}
+
+TEST(GradientPyramid, BadInput) {
+  EXPECT_THROW(BuildGradientPyramid(cv::Mat()), Error);
+  EXPECT_THROW(BuildGradientPyramid(cv::Mat(8, 8, CV_32F)), Error);
+  EXPECT_THROW(BuildGradientPyramid(cv::Mat(8, 8, CV_8U), {0, 10.f}), Error);
+  EXPECT_EQ(OrientationBin(-0.01), 0);
+  EXPECT_EQ(OrientationBin(M_PI - 0.01), 0);
+  EXPECT_EQ(OrientationBin(M_PI / 2), 4);
+}
+
+}  // namespace
+}  // namespace protofind
