@@ -12,6 +12,7 @@
 
 #include "common/error.h"
 #include "common/files.h"
+#include "common/json_file.h"
 #include "common/hash.h"
 #include "common/version.h"
 #include "formats/mesh_io.h"
@@ -31,19 +32,6 @@ void BenchSelectionOptions::Check() const {
 
 namespace {
 
-nlohmann::json ReadJson(const fs::path& p, const std::string& format) {
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(ReadFileBytes(p));
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(p.string() + ": not valid JSON (" + e.what() + ")");
-  }
-  if (!doc.is_object() || doc.value("format", "") != format) {
-    throw InputError(p.string() + ": expected \"format\": \"" + format + "\"");
-  }
-  return doc;
-}
-
 // Table I's rows: what a model is with respect to the query's label.
 std::string Category(const nlohmann::json& truth, const std::string& label) {
   const std::string cls = truth.value("class", "");
@@ -60,8 +48,8 @@ nlohmann::json BenchSelection(const BenchSelectionOptions& options, std::ostream
   options.Check();
   const auto start = std::chrono::steady_clock::now();
   const fs::path db = options.database;
-  const auto truth = ReadJson(db / "truth.json", "protofind-truth")["models"];
-  const auto queries = ReadJson(db / "queries.json", "protofind-queries")["queries"];
+  const auto truth = ReadJsonFile(db / "truth.json", "protofind-truth")["models"];
+  const auto queries = ReadJsonFile(db / "queries.json", "protofind-queries")["queries"];
   if (!queries.is_array() || queries.empty()) throw InputError((db / "queries.json").string() + ": no queries");
   const LabelSet labels = LabelSet::Default();
   auto source = MakeFolderSource(db, labels);

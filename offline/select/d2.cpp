@@ -15,7 +15,7 @@ void D2Options::Check() const {
 }
 
 nlohmann::json D2Options::ToJson() const {
-  return {{"bins", bins}, {"pairs", pairs}, {"range", range}, {"seed", seed}};
+  return {{"bins", bins}, {"pairs", pairs}, {"d2_range", range}, {"seed", seed}};
 }
 
 D2Histogram ComputeD2(const Mesh& mesh, const D2Options& options) {

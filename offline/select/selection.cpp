@@ -8,6 +8,7 @@
 
 #include "common/error.h"
 #include "common/files.h"
+#include "common/json_file.h"
 #include "common/hash.h"
 #include "common/log.h"
 #include "common/version.h"
@@ -28,7 +29,10 @@ void SelectionOptions::Check() const {
 }
 
 nlohmann::json SelectionOptions::ToJson() const {
-  return {{"d2", d2.ToJson()}, {"distance", distance}, {"k", k}, {"restarts", restarts}, {"seed", seed}, {"grow", grow}};
+  // Flat, with the flags' names ('-' as '_'), so that a stored run can be repeated by hand.
+  nlohmann::json j = d2.ToJson();
+  j.update({{"distance", distance}, {"k", k}, {"restarts", restarts}, {"seed", seed}, {"grow", grow}});
+  return j;
 }
 
 // Below this, distances between D2 histograms are sampling noise (two samplings of one mesh).
@@ -206,15 +210,7 @@ SelectModelsSummary SelectModels(const SelectModelsOptions& options, const std::
 }
 
 nlohmann::json ReadSelection(const fs::path& path) {
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(ReadFileBytes(path));
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(path.string() + ": not valid JSON (" + e.what() + ")");
-  }
-  if (!doc.is_object() || doc.value("format", "") != "protofind-selection") {
-    throw InputError(path.string() + ": not a selection file (expected \"format\": \"protofind-selection\")");
-  }
+  const nlohmann::json doc = ReadJsonFile(path, "protofind-selection");
   if (!doc.contains("models") || !doc["models"].is_array()) throw InputError(path.string() + ": no \"models\" list");
   return doc;
 }

@@ -4,6 +4,7 @@
 
 #include "common/error.h"
 #include "common/files.h"
+#include "common/json_file.h"
 #include "common/log.h"
 #include "common/version.h"
 #include "formats/mesh_io.h"
@@ -94,19 +95,7 @@ FetchSummary FetchModels(const FetchOptions& options, const std::string& command
 }
 
 nlohmann::json ReadModelManifest(const fs::path& path) {
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(ReadFileBytes(path));
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(path.string() + ": not valid JSON (" + e.what() + ")");
-  }
-  if (!doc.is_object() || doc.value("format", "") != "protofind-models") {
-    throw InputError(path.string() + ": not a model manifest (expected \"format\": \"protofind-models\")");
-  }
-  if (doc.value("format_version", 0) > 1) {
-    throw InputError(path.string() + ": manifest format_version " + std::to_string(doc.value("format_version", 0)) +
-                     " is newer than this protofind reads (1)");
-  }
+  const nlohmann::json doc = ReadJsonFile(path, "protofind-models");
   if (!doc.contains("models") || !doc["models"].is_array()) {
     throw InputError(path.string() + ": manifest has no \"models\" list");
   }

@@ -8,6 +8,7 @@
 #include "common/error.h"
 #include "common/files.h"
 #include "common/hash.h"
+#include "common/json_file.h"
 #include "common/log.h"
 #include "formats/mesh_io.h"
 #include "offline/sources/model_source.h"
@@ -178,12 +179,7 @@ class FolderSource : public ModelSource {
 
  private:
   void LoadCatalog(const fs::path& catalog) {
-    nlohmann::json doc;
-    try {
-      doc = nlohmann::json::parse(ReadFileBytes(catalog));
-    } catch (const nlohmann::json::exception& e) {
-      throw InputError(catalog.string() + ": not valid JSON (" + e.what() + ")");
-    }
+    const nlohmann::json doc = ReadJsonFile(catalog);
     if (!doc.is_object() || !doc.contains("models") || !doc["models"].is_array()) {
       throw InputError(catalog.string() + ": expected an object with a \"models\" list");
     }

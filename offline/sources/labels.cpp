@@ -8,6 +8,7 @@
 
 #include "common/error.h"
 #include "common/files.h"
+#include "common/json_file.h"
 
 namespace protofind {
 
@@ -69,15 +70,7 @@ LabelSet LabelSet::Default() { return FromFile(ShippedDataFile("labels.json")); 
 
 LabelSet LabelSet::FromFile(const std::filesystem::path& path) {
   const std::string name = path.string();
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(ReadFileBytes(path));
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(name + ": not valid JSON (" + e.what() + ")");
-  }
-  if (!doc.is_object() || doc.value("format", "") != "protofind-labels") {
-    throw InputError(name + ": not a labels file (expected \"format\": \"protofind-labels\")");
-  }
+  const nlohmann::json doc = ReadJsonFile(path, "protofind-labels");
   if (!doc.contains("labels") || !doc["labels"].is_object()) {
     throw InputError(name + ": \"labels\" must be an object of label -> {synonyms, parent}");
   }

@@ -3,6 +3,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <csignal>
+#include <cstdio>
+
 #include "common/files.h"
 #include "test_util.h"
 
@@ -82,8 +85,6 @@ TEST(Cli, NameToSelectionEndToEnd) {
 }  // namespace
 }  // namespace protofind
 
-#include <csignal>
-#include <cstdio>
 
 namespace protofind {
 namespace {
@@ -118,6 +119,26 @@ TEST(Cli, ServeModelsThenFetchOverHttpThenStopOnSigterm) {
   const auto down = testing::RunCommand(pf + "fetch-models --query bowl --source " + url + " --out " + (dir / "x").string() + " --no-cache");
   EXPECT_EQ(down.exit_code, 5) << down.output;
   EXPECT_NE(down.output.find(url), std::string::npos) << down.output;
+}
+
+
+TEST(Cli, ConfigFileUsesTheFlagNames) {
+  testing::TempDir dir;
+  const std::string pf = testing::Protofind() + " --log-level warn ";
+  ASSERT_EQ(testing::RunCommand(pf + "make-database --instances-per-class 6 --outliers-per-kind 1 --out " + (dir / "db").string()).exit_code, 0);
+  ASSERT_EQ(testing::RunCommand(pf + "fetch-models --query mug --no-cache --source " + (dir / "db").string() + " --out " + (dir / "m").string()).exit_code, 0);
+  WriteFileAtomic(dir / "select.toml", "[select-models]\nk = 3\ndistance = \"l1-pdf\"\nbins = 32\ngrow = 0\n");
+  const auto r = testing::RunCommand(pf + "--config " + (dir / "select.toml").string() + " select-models --models " +
+                                     (dir / "m").string() + " --out " + (dir / "s.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto options = nlohmann::json::parse(ReadFileBytes(dir / "s.json"))["options"];
+  EXPECT_EQ(options["k"], 3);
+  EXPECT_EQ(options["distance"], "l1-pdf");
+  EXPECT_EQ(options["bins"], 32);
+  EXPECT_EQ(options["grow"], 0.0);
+  WriteFileAtomic(dir / "bad.toml", "[select-models]\nk = 0\n");
+  EXPECT_EQ(testing::RunCommand(pf + "--config " + (dir / "bad.toml").string() + " select-models --models " +
+                                (dir / "m").string() + " --out " + (dir / "s.json").string()).exit_code, 2);
 }
 
 }  // namespace

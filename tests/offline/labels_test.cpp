@@ -63,7 +63,7 @@ TEST(Labels, BadFilesNameTheProblem) {
     }
   };
   expect("{not json", "not valid JSON");
-  expect(R"({"format": "other"})", "not a labels file");
+  expect(R"({"format": "other"})", "not a protofind-labels file");
   expect(R"({"format": "protofind-labels", "labels": {"a": {"parent": "b"}}})", "'b'");
   expect(R"({"format": "protofind-labels", "labels": {"a": {"parent": "b"}, "b": {"parent": "a"}}})", "ancestor");
   expect(R"({"format": "protofind-labels", "labels": {"a": {"synonyms": "x"}}})", "synonyms");
@@ -91,11 +91,6 @@ TEST(Ranking, NameBeatsTagsQualifiersCountPopularityBreaksTies) {
   EXPECT_EQ(RankRecords(r, labels, "white mug", 2).size(), 2u);
 }
 
-}  // namespace
-}  // namespace protofind
-
-namespace protofind {
-namespace {
 
 TEST(Labels, PluralsMatchTheirSingular) {
   EXPECT_EQ(Singular("cups"), "cup");
