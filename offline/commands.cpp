@@ -9,6 +9,7 @@
 #include "common/error.h"
 #include "common/log.h"
 #include "formats/mesh_io.h"
+#include "offline/align/morph_models.h"
 #include "offline/database/make_database.h"
 #include "offline/select/bench_selection.h"
 #include "offline/select/selection.h"
@@ -30,6 +31,65 @@ void AddSelectionFlags(CLI::App& app, SelectionOptions* o) {
   app.add_option("--seed", o->seed, "seed for D2 sampling and k-means")->capture_default_str();
   app.add_option("--grow", o->grow, "add models within grow x the median distance to the largest cluster's centre (0: plain largest cluster)")
       ->capture_default_str()->check(CLI::Range(0.0, 10.0));
+}
+
+void AddAlignFlags(CLI::App& app, AlignOptions* o) {
+  app.add_option("--samples", o->samples, "area-weighted surface samples per model")->capture_default_str()->check(CLI::Range(100, 10000000));
+  app.add_option("--coarse-samples", o->coarse_samples, "source points while all 24 starts compete")->capture_default_str();
+  app.add_option("--coarse-iterations", o->coarse_iterations, "ICP iterations per start in that phase")->capture_default_str();
+  app.add_option("--refine-starts", o->refine_starts, "best starts continued at full density")->capture_default_str()->check(CLI::Range(1, 24));
+  app.add_option("--max-iterations", o->max_iterations, "ICP iterations at full density")->capture_default_str();
+  app.add_option("--tolerance", o->tolerance, "stop when the mean distance improves by less than this share")->capture_default_str();
+  app.add_option("--trim", o->trim, "share of the farthest correspondences left out of each update")->capture_default_str()->check(CLI::Range(0.0, 0.5));
+  app.add_flag("!--rigid", o->estimate_scale, "keep the D2 scale fixed (rigid ICP, as the paper)");
+  app.add_option("--seed", o->seed, "sampling seed")->capture_default_str();
+}
+
+Command AlignModelsCommand(const std::string& cl) {
+  return {"align-models", "align one model to another (D2 scale, centroid, 24 cube rotations, volumetric ICP)",
+          [cl](CLI::App& app) {
+            auto o = std::make_shared<AlignModelsOptions>();
+            app.add_option("--source", o->source, "mesh to move")->required();
+            app.add_option("--target", o->target, "mesh to align to")->required();
+            app.add_option("--source-units", o->source_load.units, "units of the source file (auto, m, cm, mm, in, ft, number)")->capture_default_str();
+            app.add_option("--source-up-axis", o->source_load.up_axis, "up axis of the source file")->capture_default_str();
+            app.add_option("--target-units", o->target_load.units, "units of the target file")->capture_default_str();
+            app.add_option("--target-up-axis", o->target_load.up_axis, "up axis of the target file")->capture_default_str();
+            app.add_option("--json", o->json, "write the report here");
+            app.add_option("--threads", o->threads, "threads (0: all cores)")->capture_default_str();
+            AddAlignFlags(app, &o->align);
+            return [o, cl] {
+              const auto report = AlignModels(*o, cl);
+              std::cout << report["result"].dump(2) << "\n";
+              PF_LOG_INFO("align-models: mean distance {:.3f} mm in {:.2f} s", 1000 * report["result"]["mean_distance_m"].get<double>(),
+                          report["seconds"].get<double>());
+              return 0;
+            };
+          }};
+}
+
+Command MorphModelsCommand(const std::string& cl) {
+  return {"morph-models", "align inlier pairs of a selection and write morphed models with a manifest",
+          [cl](CLI::App& app) {
+            auto o = std::make_shared<MorphModelsOptions>();
+            app.add_option("--selection", o->selection, "selection.json of select-models")->required();
+            app.add_option("--out", o->out, "output folder (manifest.json, models/)")->required();
+            app.add_option("--eps", o->morph.eps, "morph weight(s) in [0, 1]: 1 is the source, 0 the destination; repeat for a path")
+                ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+            app.add_option("--pairs", o->pairs, "'all' inlier pairs, or ranks 'A-B,C-D' (source-destination)")->capture_default_str();
+            app.add_option("--format", o->format, "mesh format of the morphs: ply or obj")->capture_default_str()->check(CLI::IsMember({"ply", "obj"}));
+            app.add_option("--picture", o->picture, "side-by-side of source, morphs and destination (PNG)");
+            app.add_option("--destination-samples", o->morph.destination_samples, "samples standing in for the destination surface")->capture_default_str();
+            app.add_option("--threads", o->threads, "threads (0: all cores)")->capture_default_str();
+            AddAlignFlags(app, &o->align);
+            return [o, cl] {
+              const auto s = MorphModels(*o, cl);
+              std::cout << "manifest: " << s.manifest.string() << "\npairs: " << s.pairs << ", morphs: " << s.morphs << "\n";
+              if (!o->picture.empty()) std::cout << "picture: " << o->picture.string() << "\n";
+              PF_LOG_INFO("morph-models: {} morphs of {} pairs in {:.1f} s", s.morphs, s.pairs, s.seconds);
+              return 0;
+            };
+          }};
 }
 
 Command MakeDatabaseCommand(const std::string& cl) {
@@ -164,8 +224,8 @@ Command MeshInfoCommand(const std::string&) {
 }  // namespace
 
 std::vector<Command> OfflineCommands(const std::string& cl) {
-  return {MakeDatabaseCommand(cl), FetchModelsCommand(cl), SelectModelsCommand(cl), BenchSelectionCommand(cl),
-          ServeModelsCommand(cl), MeshInfoCommand(cl)};
+  return {MakeDatabaseCommand(cl), FetchModelsCommand(cl), SelectModelsCommand(cl), AlignModelsCommand(cl),
+          MorphModelsCommand(cl), BenchSelectionCommand(cl), ServeModelsCommand(cl), MeshInfoCommand(cl)};
 }
 
 }  // namespace protofind

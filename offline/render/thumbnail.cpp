@@ -16,13 +16,13 @@ cv::Mat RenderThumbnail(const Mesh& mesh, const ThumbnailOptions& o) {
   const Eigen::Vector3d right = forward.cross(Eigen::Vector3d::UnitZ()).normalized();
   const Eigen::Vector3d up = right.cross(forward);
   const AxisBox box = BoundingBox(mesh);
-  const Eigen::Vector3d c = box.center();
-  double extent = 1e-9;
+  const Eigen::Vector3d c = o.frame_half_size_m > 0 ? o.frame_center : box.center();
+  double extent = o.frame_half_size_m > 0 ? o.frame_half_size_m : 1e-9;
   std::vector<Eigen::Vector3d> p(mesh.vertices.size());
   for (std::size_t i = 0; i < p.size(); ++i) {
     const Eigen::Vector3d d = mesh.vertices[i] - c;
     p[i] = {right.dot(d), up.dot(d), forward.dot(d)};
-    extent = std::max({extent, std::abs(p[i].x()), std::abs(p[i].y())});
+    if (o.frame_half_size_m <= 0) extent = std::max({extent, std::abs(p[i].x()), std::abs(p[i].y())});
   }
   const double scale = 0.45 * s / extent;
   for (auto& q : p) {

@@ -12,6 +12,10 @@ struct ThumbnailOptions {
   double azimuth_deg = -35.0;         // camera direction around the z axis
   double elevation_deg = 25.0;        // above the xy-plane
   cv::Scalar colour = {200, 170, 120};  // BGR of the surface
+  // Framing: 0 fits each mesh on its own; > 0 shows `frame_half_size_m` around `frame_center`,
+  // so that several pictures share one scale (side-by-sides).
+  double frame_half_size_m = 0.0;
+  Eigen::Vector3d frame_center = Eigen::Vector3d::Zero();
 };
 
 // A shaded, orthographic picture of the whole mesh, fitted to the frame (BGR, 8 bit).

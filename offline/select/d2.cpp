@@ -18,21 +18,22 @@ nlohmann::json D2Options::ToJson() const {
   return {{"bins", bins}, {"pairs", pairs}, {"d2_range", range}, {"seed", seed}};
 }
 
-D2Histogram ComputeD2(const Mesh& mesh, const D2Options& options) {
-  options.Check();
-  const SurfaceSampler sampler(mesh);
-  Rng rng(options.seed);
+namespace {
+
+// Histogram, mean and smoothed mode of the distances of `pairs` pairs drawn by `draw`.
+template <typename Draw>
+D2Histogram D2FromPairs(const D2Options& options, Draw&& draw) {
   std::vector<float> distances(options.pairs);
   double sum = 0.0;
   for (auto& d : distances) {
-    const Eigen::Vector3d a = sampler.Sample(rng);
-    const Eigen::Vector3d b = sampler.Sample(rng);
+    const Eigen::Vector3d a = draw();
+    const Eigen::Vector3d b = draw();
     d = static_cast<float>((a - b).norm());
     sum += d;
   }
   D2Histogram h;
   h.mean_distance_m = sum / double(distances.size());
-  if (!(h.mean_distance_m > 0.0)) throw InputError("D2: the mesh collapses to a point");
+  if (!(h.mean_distance_m > 0.0)) throw InputError("D2: the shape collapses to a point");
   const double scale = options.bins / (options.range * h.mean_distance_m);
   std::vector<double> counts(std::size_t(options.bins), 0.0);
   for (float d : distances) {
@@ -58,6 +59,22 @@ D2Histogram ComputeD2(const Mesh& mesh, const D2Options& options) {
   }
   h.mode_distance_m = (best + 0.5) / scale;
   return h;
+}
+
+}  // namespace
+
+D2Histogram ComputeD2(const Mesh& mesh, const D2Options& options) {
+  options.Check();
+  const SurfaceSampler sampler(mesh);
+  Rng rng(options.seed);
+  return D2FromPairs(options, [&] { return sampler.Sample(rng); });
+}
+
+D2Histogram ComputeD2(const std::vector<Eigen::Vector3d>& points, const D2Options& options) {
+  options.Check();
+  if (points.size() < 2) throw InputError("D2: needs at least two points");
+  Rng rng(options.seed);
+  return D2FromPairs(options, [&]() -> const Eigen::Vector3d& { return points[rng.Below(points.size())]; });
 }
 
 }  // namespace protofind

@@ -32,5 +32,8 @@ struct D2Histogram {
 
 // InputError when the mesh has no area.
 D2Histogram ComputeD2(const Mesh& mesh, const D2Options& options = {});
+// The same from pairs of points drawn (uniformly, with replacement) from an already
+// area-weighted point sample. InputError when fewer than two points or all coincide.
+D2Histogram ComputeD2(const std::vector<Eigen::Vector3d>& points, const D2Options& options = {});
 
 }  // namespace protofind

@@ -1,0 +1,33 @@
+#pragma once
+// Morphing between two aligned models (Klank et al. 2009, section III-C): each source point moves
+// toward its correspondence on the destination, P = eps * P_src + (1 - eps) * P_dst. The result
+// is the source mesh with its vertices moved, so that it renders like any downloaded model.
+#include <vector>
+
+#include "common/mesh.h"
+#include "offline/align/alignment.h"
+
+namespace protofind {
+
+struct MorphOptions {
+  std::vector<double> eps = {0.5};         // each in [0, 1]: 1 is the (aligned) source, 0 the destination
+  std::size_t destination_samples = 100000;  // dense samples standing in for the destination's surface
+  std::uint64_t seed = 1;
+  void Check() const;                      // UsageError naming the field
+};
+
+struct Morph {
+  double eps = 0.5;
+  Mesh mesh;                          // in the destination's frame, metres, Z up
+  std::size_t collapsed_faces = 0;    // faces whose area fell under 1e-6 of their aligned area
+};
+
+// One morph per eps. `alignment` maps source points into the destination's frame.
+std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, const AlignmentResult& alignment,
+                               const MorphOptions& options = {});
+
+// Symmetric Chamfer distance: the mean of both mean closest-point distances between area-weighted
+// samples of the two meshes (metres).
+double ChamferDistance(const Mesh& a, const Mesh& b, std::size_t samples = 20000, std::uint64_t seed = 1);
+
+}  // namespace protofind

@@ -1,0 +1,147 @@
+#include <gtest/gtest.h>
+
+#include <tbb/global_control.h>
+
+#include <Eigen/LU>
+#include <set>
+
+#include "common/error.h"
+#include "common/random.h"
+#include "offline/align/alignment.h"
+#include "offline/align/cube_rotations.h"
+#include "offline/align/kdtree.h"
+#include "offline/align/morph.h"
+#include "offline/align/recovery.h"
+#include "offline/database/kitchen.h"
+
+namespace protofind {
+namespace {
+
+TEST(KdTree, EqualsBruteForceExactly) {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    Rng rng(seed);
+    std::vector<Eigen::Vector3d> pts;
+    for (int i = 0; i < 3000; ++i) pts.emplace_back(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+    // Duplicates and an integer grid make exact ties, which must go to the lower index.
+    for (int i = 0; i < 200; ++i) pts.push_back(pts[rng.Below(pts.size())]);
+    for (int x = 0; x < 6; ++x)
+      for (int y = 0; y < 6; ++y)
+        for (int z = 0; z < 6; ++z) pts.emplace_back(x * 0.25, y * 0.25, z * 0.25);
+    const KdTree tree(pts, 1 + int(seed) * 4);
+    for (int q = 0; q < 3000; ++q) {
+      Eigen::Vector3d query(rng.Uniform(-1.5, 1.5), rng.Uniform(-1.5, 1.5), rng.Uniform(-1.5, 1.5));
+      if (q % 3 == 0) query = Eigen::Vector3d(int(rng.Below(6)) * 0.25 + 0.125, int(rng.Below(6)) * 0.25, 0.125);  // equidistant
+      if (q % 7 == 0) query = pts[rng.Below(pts.size())];
+      const auto a = tree.Nearest(query);
+      const auto b = BruteForceNearest(pts, query);
+      ASSERT_EQ(a.index, b.index) << "seed " << seed << " query " << q;
+      ASSERT_EQ(a.squared_distance, b.squared_distance) << "seed " << seed << " query " << q;
+    }
+  }
+}
+
+TEST(CubeRotations, AProperGroupOf24) {
+  const auto& r = CubeRotations();
+  std::set<std::vector<int>> distinct;
+  auto key = [](const Eigen::Matrix3d& m) {
+    std::vector<int> k;
+    for (int i = 0; i < 9; ++i) k.push_back(int(std::lround(m(i / 3, i % 3))));
+    return k;
+  };
+  for (const auto& m : r) {
+    EXPECT_NEAR(m.determinant(), 1.0, 1e-12);
+    EXPECT_TRUE((m * m.transpose()).isIdentity(1e-12));
+    distinct.insert(key(m));
+  }
+  EXPECT_EQ(distinct.size(), 24u);
+  EXPECT_TRUE(r[0].isIdentity());
+  for (const auto& a : r)
+    for (const auto& b : r) EXPECT_TRUE(distinct.count(key(a * b))) << "closed under composition";
+}
+
+Mesh Model(const std::string& kind, int detail = 5) {
+  Rng r(5);
+  return kitchen::Build(kind, r, detail);
+}
+
+TEST(Alignment, RecoversKnownTransformsOnAFixedSeedSet) {
+  int ok = 0, total = 0;
+  for (const std::string kind : {"mug", "teapot", "pitcher", "frying pan"}) {
+    const Mesh m = Model(kind);
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+      const RecoveryTrial t = RunRecoveryTrial(m, seed);
+      ok += t.success;
+      ++total;
+      EXPECT_TRUE(t.success) << kind << " seed " << seed << ": error " << t.error_ratio << " of the diameter";
+      if (kind != "frying pan") {  // the pan is nearly symmetric under a half turn
+        EXPECT_LT(t.rotation_error_deg, 5.0) << kind << " seed " << seed;
+      }
+      EXPECT_LT(t.scale_error, 0.02) << kind << " seed " << seed;
+    }
+  }
+  EXPECT_EQ(ok, total);
+}
+
+TEST(Alignment, SameAnswerForAnyThreadCount) {
+  const Mesh a = Model("mug", 4), b = Model("cup", 6);
+  AlignmentResult one, two;
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+    one = AlignMeshes(a, b);
+  }
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
+    two = AlignMeshes(a, b);
+  }
+  EXPECT_EQ(one.rotation, two.rotation);
+  EXPECT_EQ(one.translation, two.translation);
+  EXPECT_EQ(one.scale, two.scale);
+  EXPECT_EQ(one.summed_distance_m, two.summed_distance_m);
+  EXPECT_EQ(one.start, two.start);
+}
+
+TEST(Alignment, BadMeshesAreInputErrors) {
+  const Mesh good = Model("mug", 2);
+  Mesh empty;
+  Mesh point;
+  point.vertices = {{1, 1, 1}, {1, 1, 1}, {1, 1, 1}};
+  point.faces = {{0, 1, 2}};
+  Mesh nan = good;
+  nan.vertices[3].x() = std::nan("");
+  for (const Mesh* bad : {&empty, &point, &nan}) {
+    EXPECT_THROW(AlignMeshes(*bad, good), Error);
+    EXPECT_THROW(AlignMeshes(good, *bad), Error);
+  }
+  AlignOptions o;
+  o.trim = 0.9;
+  EXPECT_THROW(AlignMeshes(good, good, o), Error);
+}
+
+TEST(Morph, LiesBetweenSourceAndDestination) {
+  const Mesh a = Model("mug", 5), b = Model("cup", 6);
+  const AlignmentResult al = AlignMeshes(a, b);
+  MorphOptions o;
+  o.eps = {1.0, 0.5, 0.0};
+  const auto morphs = MorphMeshes(a, b, al, o);
+  ASSERT_EQ(morphs.size(), 3u);
+  Mesh aligned = a;
+  TransformMesh(al.target_from_source(), &aligned);
+  const double between = ChamferDistance(aligned, b);
+  for (std::size_t i = 0; i < aligned.vertices.size(); ++i) {
+    ASSERT_TRUE(morphs[0].mesh.vertices[i].isApprox(aligned.vertices[i], 1e-12)) << "eps 1 is the aligned source";
+  }
+  const double to_src = ChamferDistance(morphs[1].mesh, aligned), to_dst = ChamferDistance(morphs[1].mesh, b);
+  EXPECT_GT(to_src, 0.2 * between);
+  EXPECT_LT(to_src, 0.8 * between);
+  EXPECT_GT(to_dst, 0.2 * between);
+  EXPECT_LT(to_dst, 0.8 * between);
+  EXPECT_EQ(morphs[1].collapsed_faces, 0u);
+  EXPECT_EQ(morphs[1].mesh.faces, a.faces) << "a morph is the source mesh with moved vertices";
+  o.eps = {1.5};
+  EXPECT_THROW(MorphMeshes(a, b, al, o), Error);
+  o.eps = {};
+  EXPECT_THROW(MorphMeshes(a, b, al, o), Error);
+}
+
+}  // namespace
+}  // namespace protofind
