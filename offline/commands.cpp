@@ -31,6 +31,10 @@ void AddSelectionFlags(CLI::App& app, SelectionOptions* o) {
   app.add_option("--seed", o->seed, "seed for D2 sampling and k-means")->capture_default_str();
   app.add_option("--grow", o->grow, "add models within grow x the median distance to the largest cluster's centre (0: plain largest cluster)")
       ->capture_default_str()->check(CLI::Range(0.0, 10.0));
+  app.add_option("--join-distance", o->join_distance, "models this close to the largest cluster's centre always join")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  app.add_option("--grow-quantile", o->grow_quantile, "quantile of the distances to the centre that --grow multiplies (0.5: the median)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
 }
 
 void AddAlignFlags(CLI::App& app, AlignOptions* o) {

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job on the built-in default: a generated kitchen model database, the query "mug",
-# fetch the first 12 results, select the inliers, and write the contact sheet.
+# fetch the first 12 results, select the inliers, write the contact sheet, align and morph the
+# best ranked inliers and write the side-by-side.
 #   scripts/demo.sh [OUTPUT_DIR] [QUERY]    (defaults: demo-output, mug)
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -28,9 +29,21 @@ for m in sorted(sel["models"], key=lambda m: m["rank"]):
     print(f'  {m["rank"]:2}. {"INLIER " if m["inlier"] else "outlier"}  cluster {m["cluster"]}  {m["name"]}')
 PY
 echo
+echo "== 4. align and morph inlier pairs (volumetric ICP, eps 0.25 / 0.5 / 0.75)"
+pairs=$(python3 - "$out/selection.json" <<'PY'
+import json, sys
+ranks = sorted(m["rank"] for m in json.load(open(sys.argv[1]))["models"] if m["inlier"])
+print(",".join(f"{a}-{b}" for a, b in zip(ranks[:3], ranks[1:4])))
+PY
+)
+"$pf" --log-level info morph-models --selection "$out/selection.json" --out "$out/morphs" --pairs "$pairs" \
+  --eps 0.25 --eps 0.5 --eps 0.75 --picture "$out/morphs.png" 2>&1 | grep -E "\->|manifest|morphs:" | sed 's/^\[[^]]*\] \[info\] /  /'
+echo
 echo "== outputs"
 echo "  database:      $out/database (truth in truth.json)"
 echo "  fetched:       $out/fetched/manifest.json"
 echo "  selection:     $out/selection.json"
 echo "  contact sheet: $out/contact_sheet.png"
-echo "  (morphing, view packs and matching come with the next stages)"
+echo "  morphs:        $out/morphs/manifest.json (inliers and morphs, the input of build-views)"
+echo "  side-by-side:  $out/morphs.png"
+echo "  (view packs and matching come with the next stages)"

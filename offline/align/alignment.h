@@ -24,7 +24,7 @@ struct AlignOptions {
   std::size_t samples = 10000;        // area-weighted surface samples per model, [100, 1e7]
   std::size_t coarse_samples = 1000;  // source points used while all 24 starts compete, [50, samples]
   int coarse_iterations = 12;         // ICP iterations per start in that phase
-  int refine_starts = 3;              // best starts continued at full density, [1, 24]
+  int refine_starts = 2;              // best starts continued at full density, [1, 24]
   int max_iterations = 60;            // ICP iterations at full density
   double tolerance = 1e-6;            // stop when the mean distance improves by less than this share
   bool estimate_scale = true;         // refine the D2 scale estimate in every update (false: rigid, as the paper)

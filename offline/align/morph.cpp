@@ -3,6 +3,7 @@
 #include <tbb/parallel_for.h>
 
 #include <cmath>
+#include <map>
 
 #include "common/error.h"
 #include "common/sampling.h"
@@ -16,7 +17,44 @@ void MorphOptions::Check() const {
     if (!(e >= 0.0 && e <= 1.0)) throw UsageError("--eps: " + std::to_string(e) + " is outside [0, 1]");
   }
   if (destination_samples < 1000) throw UsageError("destination_samples: must be >= 1000");
+  if (!(max_edge_ratio >= 0.0 && max_edge_ratio < 1.0)) throw UsageError("max_edge_ratio: must be in [0, 1)");
 }
+
+Mesh Subdivide(const Mesh& mesh) {
+  Mesh out;
+  out.vertices = mesh.vertices;
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> midpoints;
+  auto mid = [&](std::uint32_t a, std::uint32_t b) {
+    const auto key = std::minmax(a, b);
+    auto it = midpoints.find(key);
+    if (it != midpoints.end()) return it->second;
+    const auto id = static_cast<std::uint32_t>(out.vertices.size());
+    out.vertices.push_back(0.5 * (mesh.vertices[a] + mesh.vertices[b]));
+    midpoints.emplace(key, id);
+    return id;
+  };
+  out.faces.reserve(mesh.faces.size() * 4);
+  for (const auto& f : mesh.faces) {
+    const std::uint32_t ab = mid(f[0], f[1]), bc = mid(f[1], f[2]), ca = mid(f[2], f[0]);
+    out.faces.push_back({f[0], ab, ca});
+    out.faces.push_back({ab, f[1], bc});
+    out.faces.push_back({ca, bc, f[2]});
+    out.faces.push_back({ab, bc, ca});
+  }
+  return out;
+}
+
+namespace {
+
+double LongestEdge(const Mesh& m) {
+  double longest = 0;
+  for (const auto& f : m.faces) {
+    for (int k = 0; k < 3; ++k) longest = std::max(longest, (m.vertices[f[std::size_t(k)]] - m.vertices[f[std::size_t((k + 1) % 3)]]).norm());
+  }
+  return longest;
+}
+
+}  // namespace
 
 std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, const AlignmentResult& alignment,
                                const MorphOptions& options) {
@@ -27,10 +65,29 @@ std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, cons
   const KdTree tree(sampler.Sample(options.destination_samples, options.seed));
   Mesh aligned = source;
   for (auto& v : aligned.vertices) v = alignment.Apply(v);
-  std::vector<Eigen::Vector3d> closest(aligned.vertices.size());
+  if (options.max_edge_ratio > 0) {
+    const double limit = options.max_edge_ratio * BoundingBox(aligned).size().norm();
+    while (LongestEdge(aligned) > limit && aligned.faces.size() * 4 <= options.max_faces) aligned = Subdivide(aligned);
+  }
+  // Correspondences both ways: each vertex to its closest destination point, and each
+  // destination point to its closest vertex. A vertex's target is the mean of all points it is
+  // paired with, so that parts of the destination that no vertex is closest to still pull the
+  // mesh toward them (one-way closest points leave such parts uncovered).
+  const KdTree vertices(aligned.vertices);
+  const auto& dst = tree.points();
+  std::vector<std::uint32_t> owner(dst.size());
+  tbb::parallel_for(std::size_t(0), dst.size(), [&](std::size_t i) { owner[i] = vertices.Nearest(dst[i]).index; });
+  std::vector<Eigen::Vector3d> sum(aligned.vertices.size());
+  std::vector<double> count(aligned.vertices.size(), 1.0);
   tbb::parallel_for(std::size_t(0), aligned.vertices.size(), [&](std::size_t i) {
-    closest[i] = tree.points()[tree.Nearest(aligned.vertices[i]).index];
+    sum[i] = dst[tree.Nearest(aligned.vertices[i]).index];
   });
+  for (std::size_t i = 0; i < dst.size(); ++i) {  // sequential: the same sums for any thread count
+    sum[owner[i]] += dst[i];
+    count[owner[i]] += 1.0;
+  }
+  std::vector<Eigen::Vector3d> closest(aligned.vertices.size());
+  for (std::size_t i = 0; i < closest.size(); ++i) closest[i] = sum[i] / count[i];
   std::vector<Morph> out;
   for (double eps : options.eps) {
     Morph m;

@@ -2,6 +2,9 @@
 // Morphing between two aligned models (Klank et al. 2009, section III-C): each source point moves
 // toward its correspondence on the destination, P = eps * P_src + (1 - eps) * P_dst. The result
 // is the source mesh with its vertices moved, so that it renders like any downloaded model.
+// Correspondences are taken both ways (vertex to closest destination point, destination point to
+// closest vertex) and averaged per vertex, so that the morph also reaches the parts of the
+// destination that no source vertex lies closest to.
 #include <vector>
 
 #include "common/mesh.h"
@@ -12,6 +15,11 @@ namespace protofind {
 struct MorphOptions {
   std::vector<double> eps = {0.5};         // each in [0, 1]: 1 is the (aligned) source, 0 the destination
   std::size_t destination_samples = 100000;  // dense samples standing in for the destination's surface
+  // Before morphing, the source mesh is refined (each triangle split in four, the surface
+  // unchanged) until no edge is longer than this share of its diameter, so that a coarse model
+  // can follow the destination's shape; 0 keeps the source's own vertices.
+  double max_edge_ratio = 0.03;
+  std::size_t max_faces = 150000;  // refinement stops before exceeding this
   std::uint64_t seed = 1;
   void Check() const;                      // UsageError naming the field
 };
@@ -21,6 +29,9 @@ struct Morph {
   Mesh mesh;                          // in the destination's frame, metres, Z up
   std::size_t collapsed_faces = 0;    // faces whose area fell under 1e-6 of their aligned area
 };
+
+// Splits every triangle into four at its edge midpoints (shared between neighbours).
+Mesh Subdivide(const Mesh& mesh);
 
 // One morph per eps. `alignment` maps source points into the destination's frame.
 std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, const AlignmentResult& alignment,

@@ -26,12 +26,14 @@ void SelectionOptions::Check() const {
   if (k < 1 || k > 100) throw UsageError("--k: " + std::to_string(k) + " is outside [1, 100]");
   if (restarts < 1 || restarts > 10000) throw UsageError("--restarts: " + std::to_string(restarts) + " is outside [1, 10000]");
   if (!(grow >= 0.0 && grow <= 10.0)) throw UsageError("--grow: " + std::to_string(grow) + " is outside [0, 10]");
+  if (!(grow_quantile >= 0.0 && grow_quantile <= 1.0)) throw UsageError("--grow-quantile: must be in [0, 1]");
+  if (!(join_distance >= 0.0)) throw UsageError("--join-distance: must be >= 0");
 }
 
 nlohmann::json SelectionOptions::ToJson() const {
   // Flat, with the flags' names ('-' as '_'), so that a stored run can be repeated by hand.
   nlohmann::json j = d2.ToJson();
-  j.update({{"distance", distance}, {"k", k}, {"restarts", restarts}, {"seed", seed}, {"grow", grow}});
+  j.update({{"distance", distance}, {"k", k}, {"restarts", restarts}, {"seed", seed}, {"grow", grow}, {"grow_quantile", grow_quantile}, {"join_distance", join_distance}});
   return j;
 }
 
@@ -88,11 +90,12 @@ SelectionResult SelectInliers(const std::vector<D2Histogram>& histograms, const 
     r.distance_to_inlier_centre[i] = Distance(dist, points[i], centre);
     if (r.inlier[i]) r.inlier_radius = std::max(r.inlier_radius, r.distance_to_inlier_centre[i]);
   }
-  if (options.grow > 0.0) {
+  if (options.grow > 0.0 || options.join_distance > 0.0) {
     std::vector<double> d = r.distance_to_inlier_centre;
-    std::nth_element(d.begin(), d.begin() + std::ptrdiff_t(n / 2), d.end());
-    const double median = d[n / 2];
-    const double threshold = std::max(r.inlier_radius, options.grow * std::max(median, kMinRadius));
+    const auto q = std::min(n - 1, static_cast<std::size_t>(std::floor(options.grow_quantile * double(n - 1))));
+    std::nth_element(d.begin(), d.begin() + std::ptrdiff_t(q), d.end());
+    const double typical = d[q];
+    const double threshold = std::max({r.inlier_radius, options.grow * std::max(typical, kMinRadius), options.join_distance});
     for (std::size_t i = 0; i < n; ++i) {
       if (r.distance_to_inlier_centre[i] <= threshold) r.inlier[i] = true;
     }

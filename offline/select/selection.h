@@ -18,11 +18,17 @@ struct SelectionOptions {
   int k = 4;                       // clusters (the paper's 4)
   int restarts = 16;               // k-means starts
   std::uint64_t seed = 1;          // k-means seed
-  // With k fixed, k-means often splits the true class. So after it, every model whose distance
-  // to the largest cluster's centre is within `grow` times the median distance of all models to
-  // that centre joins the inliers (the median is an inlier's distance while most results are
-  // inliers, as the paper's 60-80% are). 0 keeps the paper's plain largest cluster.
-  double grow = 2.0;
+  // With k fixed, k-means often splits the true class (and must, when all 12 results are true).
+  // So after it, models join the inliers when their distance to the largest cluster's centre is
+  // at most `grow` times a typical distance, the `grow_quantile` quantile of all models'
+  // distances to that centre (the lower third is an inlier's distance while a third of the
+  // results are inliers; the paper's have 60-80%), or at most `join_distance`, an absolute
+  // distance below which two D2 histograms are taken for one shape class (tuned for chi2 on
+  // generated databases; set it anew for another --distance). grow = join_distance = 0 keeps
+  // the paper's plain largest cluster.
+  double grow = 4.0;
+  double grow_quantile = 1.0 / 3.0;
+  double join_distance = 0.008;
   void Check() const;
   nlohmann::json ToJson() const;
 };

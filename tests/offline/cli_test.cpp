@@ -141,5 +141,59 @@ TEST(Cli, ConfigFileUsesTheFlagNames) {
                                 (dir / "m").string() + " --out " + (dir / "s.json").string()).exit_code, 2);
 }
 
+TEST(Cli, MorphSelectedModelsAndRefuseBadInput) {
+  testing::TempDir dir;
+  const std::string pf = testing::Protofind() + " --log-level warn ";
+  ASSERT_EQ(testing::RunCommand(pf + "make-database --instances-per-class 6 --outliers-per-kind 1 --out " + (dir / "db").string()).exit_code, 0);
+  ASSERT_EQ(testing::RunCommand(pf + "fetch-models --query bowl --count 8 --no-cache --source " + (dir / "db").string() + " --out " + (dir / "f").string()).exit_code, 0);
+  ASSERT_EQ(testing::RunCommand(pf + "select-models --models " + (dir / "f").string() + " --out " + (dir / "sel.json").string()).exit_code, 0);
+  const auto sel = nlohmann::json::parse(ReadFileBytes(dir / "sel.json"));
+  std::vector<int> inliers;
+  for (const auto& m : sel["models"]) {
+    if (m["inlier"].get<bool>()) inliers.push_back(m["rank"].get<int>());
+  }
+  ASSERT_GE(inliers.size(), 2u);
+  const std::string pair = std::to_string(inliers[0]) + "-" + std::to_string(inliers[1]);
+  const auto morph = testing::RunCommand(pf + "morph-models --selection " + (dir / "sel.json").string() + " --out " + (dir / "m").string() +
+                                         " --pairs " + pair + " --eps 0.25 --eps 0.5 --picture " + (dir / "m.png").string());
+  ASSERT_EQ(morph.exit_code, 0) << morph.output;
+  const auto manifest = nlohmann::json::parse(ReadFileBytes(dir / "m" / "manifest.json"));
+  EXPECT_EQ(manifest["format"], "protofind-models");
+  EXPECT_EQ(manifest["selection_sha256"].get<std::string>().size(), 64u);
+  int morphs = 0;
+  for (const auto& m : manifest["models"]) {
+    if (m["role"] != "morph") continue;
+    ++morphs;
+    EXPECT_TRUE(fs::exists(dir / "m" / m["file"].get<std::string>())) << m["file"];
+    const double overlap = m["morph"]["alignment"]["overlap"].get<double>();
+    EXPECT_GT(overlap, 0.0);
+    EXPECT_LE(overlap, 1.0);
+    EXPECT_GT(m["morph"]["alignment"]["mean_distance_m"].get<double>(), 0.0);
+    EXPECT_EQ(m["morph"]["collapsed_faces"], 0);
+  }
+  EXPECT_EQ(morphs, 2);
+  EXPECT_GT(fs::file_size(dir / "m.png"), 5000u);
+  // The morph manifest feeds the next stage like a fetched one: select-models reads it.
+  EXPECT_EQ(testing::RunCommand(pf + "select-models --models " + (dir / "m").string() + " --out " + (dir / "s2.json").string()).exit_code, 0);
+
+  const std::string base = pf + "morph-models --selection " + (dir / "sel.json").string() + " --out " + (dir / "bad").string();
+  EXPECT_EQ(testing::RunCommand(base + " --eps 1.5").exit_code, 2);
+  EXPECT_EQ(testing::RunCommand(base + " --pairs 1-1").exit_code, 2);
+  EXPECT_EQ(testing::RunCommand(base + " --pairs banana").exit_code, 2);
+  // A selection naming a model file that is gone.
+  auto broken = sel;
+  for (auto& m : broken["models"]) {
+    if (m["inlier"].get<bool>()) {
+      m["file"] = (dir / "gone.obj").string();
+      break;
+    }
+  }
+  WriteFileAtomic(dir / "broken.json", broken.dump());
+  const auto missing = testing::RunCommand(pf + "morph-models --selection " + (dir / "broken.json").string() + " --out " + (dir / "bad").string());
+  EXPECT_EQ(missing.exit_code, 3) << missing.output;
+  EXPECT_NE(missing.output.find("gone.obj"), std::string::npos) << missing.output;
+  EXPECT_FALSE(fs::exists(dir / "bad" / "manifest.json"));
+}
+
 }  // namespace
 }  // namespace protofind

@@ -58,7 +58,7 @@ TEST(Selection, LargestClusterWinsAndGrowAddsNearMisses) {
   int selected_plain = 0;
   for (bool b : plain.inlier) selected_plain += b;
   for (std::size_t i = 7; i < 10; ++i) EXPECT_FALSE(plain.inlier[i]) << i;
-  o.grow = 2.0;
+  o.grow = 4.0;
   const SelectionResult grown = SelectInliers(h, o);
   int selected_grown = 0;
   for (bool b : grown.inlier) selected_grown += b;
