@@ -120,27 +120,38 @@ TEST(Alignment, BadMeshesAreInputErrors) {
 TEST(Morph, LiesBetweenSourceAndDestination) {
   const Mesh a = Model("mug", 5), b = Model("cup", 6);
   const AlignmentResult al = AlignMeshes(a, b);
-  MorphOptions o;
-  o.eps = {1.0, 0.5, 0.0};
-  const auto morphs = MorphMeshes(a, b, al, o);
-  ASSERT_EQ(morphs.size(), 3u);
   Mesh aligned = a;
   TransformMesh(al.target_from_source(), &aligned);
-  const double between = ChamferDistance(aligned, b);
+
+  // Without refinement a morph is exactly the source mesh with moved vertices; eps 1 is the
+  // aligned source itself.
+  MorphOptions exact;
+  exact.eps = {1.0, 0.0};
+  exact.max_edge_ratio = 0.0;
+  const auto plain = MorphMeshes(a, b, al, exact);
+  ASSERT_EQ(plain.size(), 2u);
+  EXPECT_EQ(plain[0].mesh.faces, a.faces);
   for (std::size_t i = 0; i < aligned.vertices.size(); ++i) {
-    ASSERT_TRUE(morphs[0].mesh.vertices[i].isApprox(aligned.vertices[i], 1e-12)) << "eps 1 is the aligned source";
+    ASSERT_TRUE(plain[0].mesh.vertices[i].isApprox(aligned.vertices[i], 1e-12)) << "eps 1 is the aligned source";
   }
-  const double to_src = ChamferDistance(morphs[1].mesh, aligned), to_dst = ChamferDistance(morphs[1].mesh, b);
-  EXPECT_GT(to_src, 0.2 * between);
-  EXPECT_LT(to_src, 0.8 * between);
-  EXPECT_GT(to_dst, 0.2 * between);
-  EXPECT_LT(to_dst, 0.8 * between);
-  EXPECT_EQ(morphs[1].collapsed_faces, 0u);
-  EXPECT_EQ(morphs[1].mesh.faces, a.faces) << "a morph is the source mesh with moved vertices";
-  o.eps = {1.5};
-  EXPECT_THROW(MorphMeshes(a, b, al, o), Error);
-  o.eps = {};
-  EXPECT_THROW(MorphMeshes(a, b, al, o), Error);
+
+  const auto morphs = MorphMeshes(a, b, al);  // eps 0.5, refined source
+  ASSERT_EQ(morphs.size(), 1u);
+  EXPECT_GE(morphs[0].mesh.num_faces(), a.num_faces());
+  EXPECT_NEAR(SurfaceArea(Subdivide(a)), SurfaceArea(a), 1e-12) << "refinement keeps the surface";
+  const double between = ChamferDistance(aligned, b, 100000);
+  const double to_src = ChamferDistance(morphs[0].mesh, aligned, 100000), to_dst = ChamferDistance(morphs[0].mesh, b, 100000);
+  EXPECT_GT(to_src, 0.25 * between);
+  EXPECT_LT(to_src, 0.75 * between);
+  EXPECT_GT(to_dst, 0.25 * between);
+  EXPECT_LT(to_dst, 0.75 * between);
+  EXPECT_EQ(morphs[0].collapsed_faces, 0u);
+
+  MorphOptions bad;
+  bad.eps = {1.5};
+  EXPECT_THROW(MorphMeshes(a, b, al, bad), Error);
+  bad.eps = {};
+  EXPECT_THROW(MorphMeshes(a, b, al, bad), Error);
 }
 
 }  // namespace
