@@ -149,9 +149,8 @@ void MorphQuality(const std::vector<std::pair<std::string, std::vector<Mesh>>>& 
       TransformMesh(al.target_from_source(), &aligned);
       const auto m = MorphMeshes(a, b, al);
       collapsed += m[0].collapsed_faces;
-      // Dense samples: the estimator's own noise must stay well under the distances compared.
-      const double between = ChamferDistance(aligned, b, 200000);
-      const double rs = ChamferDistance(m[0].mesh, aligned, 200000) / between, rd = ChamferDistance(m[0].mesh, b, 200000) / between;
+      const double between = ChamferDistance(aligned, b, 50000);
+      const double rs = ChamferDistance(m[0].mesh, aligned, 50000) / between, rd = ChamferDistance(m[0].mesh, b, 50000) / between;
       lo = std::min({lo, rs, rd});
       hi = std::max({hi, rs, rd});
       in_band += rs >= 0.35 && rs <= 0.65 && rd >= 0.35 && rd <= 0.65;

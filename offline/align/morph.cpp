@@ -69,25 +69,25 @@ std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, cons
     const double limit = options.max_edge_ratio * BoundingBox(aligned).size().norm();
     while (LongestEdge(aligned) > limit && aligned.faces.size() * 4 <= options.max_faces) aligned = Subdivide(aligned);
   }
-  // Correspondences both ways: each vertex to its closest destination point, and each
-  // destination point to its closest vertex. A vertex's target is the mean of all points it is
-  // paired with, so that parts of the destination that no vertex is closest to still pull the
-  // mesh toward them (one-way closest points leave such parts uncovered).
+  // Correspondences both ways. Each destination point is paired with its closest vertex; a
+  // vertex that is paired so goes toward the mean of its destination points, a vertex that no
+  // destination point chose goes toward its own closest destination point. One-way closest
+  // points (vertex to destination only) leave the parts of the destination that no vertex lies
+  // closest to uncovered; on in-class pairs this rule keeps the morph halfway far more often
+  // (bench_align, section 3).
   const KdTree vertices(aligned.vertices);
   const auto& dst = tree.points();
   std::vector<std::uint32_t> owner(dst.size());
   tbb::parallel_for(std::size_t(0), dst.size(), [&](std::size_t i) { owner[i] = vertices.Nearest(dst[i]).index; });
-  std::vector<Eigen::Vector3d> sum(aligned.vertices.size());
-  std::vector<double> count(aligned.vertices.size(), 1.0);
-  tbb::parallel_for(std::size_t(0), aligned.vertices.size(), [&](std::size_t i) {
-    sum[i] = dst[tree.Nearest(aligned.vertices[i]).index];
-  });
+  std::vector<Eigen::Vector3d> closest(aligned.vertices.size(), Eigen::Vector3d::Zero());
+  std::vector<double> count(aligned.vertices.size(), 0.0);
   for (std::size_t i = 0; i < dst.size(); ++i) {  // sequential: the same sums for any thread count
-    sum[owner[i]] += dst[i];
+    closest[owner[i]] += dst[i];
     count[owner[i]] += 1.0;
   }
-  std::vector<Eigen::Vector3d> closest(aligned.vertices.size());
-  for (std::size_t i = 0; i < closest.size(); ++i) closest[i] = sum[i] / count[i];
+  tbb::parallel_for(std::size_t(0), aligned.vertices.size(), [&](std::size_t i) {
+    closest[i] = count[i] > 0 ? Eigen::Vector3d(closest[i] / count[i]) : dst[tree.Nearest(aligned.vertices[i]).index];
+  });
   std::vector<Morph> out;
   for (double eps : options.eps) {
     Morph m;
@@ -107,16 +107,16 @@ std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, cons
 }
 
 double ChamferDistance(const Mesh& a, const Mesh& b, std::size_t samples, std::uint64_t seed) {
-  const auto pa = SurfaceSampler(a).Sample(samples, seed);
-  const auto pb = SurfaceSampler(b).Sample(samples, seed + 1);
-  const KdTree ta(pa), tb(pb);
-  std::vector<double> da(pa.size()), db(pb.size());
-  tbb::parallel_for(std::size_t(0), pa.size(), [&](std::size_t i) { da[i] = std::sqrt(tb.Nearest(pa[i]).squared_distance); });
-  tbb::parallel_for(std::size_t(0), pb.size(), [&](std::size_t i) { db[i] = std::sqrt(ta.Nearest(pb[i]).squared_distance); });
-  double sa = 0, sb = 0;
-  for (double d : da) sa += d;
-  for (double d : db) sb += d;
-  return 0.5 * (sa / double(da.size()) + sb / double(db.size()));
+  const SurfaceSampler sa(a), sb(b);
+  const auto qa = sa.Sample(samples, seed), qb = sb.Sample(samples, seed + 1);
+  const KdTree ta(sa.Sample(8 * samples, seed + 2)), tb(sb.Sample(8 * samples, seed + 3));
+  std::vector<double> da(qa.size()), db(qb.size());
+  tbb::parallel_for(std::size_t(0), qa.size(), [&](std::size_t i) { da[i] = std::sqrt(tb.Nearest(qa[i]).squared_distance); });
+  tbb::parallel_for(std::size_t(0), qb.size(), [&](std::size_t i) { db[i] = std::sqrt(ta.Nearest(qb[i]).squared_distance); });
+  double suma = 0, sumb = 0;
+  for (double d : da) suma += d;
+  for (double d : db) sumb += d;
+  return 0.5 * (suma / double(da.size()) + sumb / double(db.size()));
 }
 
 }  // namespace protofind

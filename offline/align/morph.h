@@ -2,9 +2,9 @@
 // Morphing between two aligned models (Klank et al. 2009, section III-C): each source point moves
 // toward its correspondence on the destination, P = eps * P_src + (1 - eps) * P_dst. The result
 // is the source mesh with its vertices moved, so that it renders like any downloaded model.
-// Correspondences are taken both ways (vertex to closest destination point, destination point to
-// closest vertex) and averaged per vertex, so that the morph also reaches the parts of the
-// destination that no source vertex lies closest to.
+// Correspondences are taken both ways: a vertex goes toward the mean of the destination points
+// that chose it as their closest vertex, or, when none did, toward its own closest destination
+// point; so the morph also reaches the parts of the destination that no vertex lies closest to.
 #include <vector>
 
 #include "common/mesh.h"
@@ -37,8 +37,9 @@ Mesh Subdivide(const Mesh& mesh);
 std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, const AlignmentResult& alignment,
                                const MorphOptions& options = {});
 
-// Symmetric Chamfer distance: the mean of both mean closest-point distances between area-weighted
-// samples of the two meshes (metres).
+// Symmetric Chamfer distance: the mean of both mean closest-point distances between the meshes,
+// estimated from `samples` area-weighted points on each, measured against 8x denser samples of
+// the other (so that the estimator's own spacing adds little to small distances). Metres.
 double ChamferDistance(const Mesh& a, const Mesh& b, std::size_t samples = 20000, std::uint64_t seed = 1);
 
 }  // namespace protofind

@@ -139,8 +139,8 @@ TEST(Morph, LiesBetweenSourceAndDestination) {
   ASSERT_EQ(morphs.size(), 1u);
   EXPECT_GE(morphs[0].mesh.num_faces(), a.num_faces());
   EXPECT_NEAR(SurfaceArea(Subdivide(a)), SurfaceArea(a), 1e-12) << "refinement keeps the surface";
-  const double between = ChamferDistance(aligned, b, 100000);
-  const double to_src = ChamferDistance(morphs[0].mesh, aligned, 100000), to_dst = ChamferDistance(morphs[0].mesh, b, 100000);
+  const double between = ChamferDistance(aligned, b, 20000);
+  const double to_src = ChamferDistance(morphs[0].mesh, aligned, 20000), to_dst = ChamferDistance(morphs[0].mesh, b, 20000);
   EXPECT_GT(to_src, 0.25 * between);
   EXPECT_LT(to_src, 0.75 * between);
   EXPECT_GT(to_dst, 0.25 * between);
