@@ -61,14 +61,16 @@ std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, cons
   options.Check();
   ValidateMesh(source, "morph source");
   ValidateMesh(destination, "morph destination");
-  const SurfaceSampler sampler(destination);
-  const KdTree tree(sampler.Sample(options.destination_samples, options.seed));
   Mesh aligned = source;
   for (auto& v : aligned.vertices) v = alignment.Apply(v);
   if (options.max_edge_ratio > 0) {
     const double limit = options.max_edge_ratio * BoundingBox(aligned).size().norm();
     while (LongestEdge(aligned) > limit && aligned.faces.size() * 4 <= options.max_faces) aligned = Subdivide(aligned);
   }
+  // Enough destination points that every vertex that owns some owns many: the mean of a few
+  // random points would crumple the surface.
+  const SurfaceSampler sampler(destination);
+  const KdTree tree(sampler.Sample(std::max(options.destination_samples, 16 * aligned.vertices.size()), options.seed));
   // Correspondences both ways. Each destination point is paired with its closest vertex; a
   // vertex that is paired so goes toward the mean of its destination points, a vertex that no
   // destination point chose goes toward its own closest destination point. One-way closest
@@ -88,6 +90,33 @@ std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, cons
   tbb::parallel_for(std::size_t(0), aligned.vertices.size(), [&](std::size_t i) {
     closest[i] = count[i] > 0 ? Eigen::Vector3d(closest[i] / count[i]) : dst[tree.Nearest(aligned.vertices[i]).index];
   });
+  // Correspondences of neighbouring vertices scatter (ownership of random points, thin walls);
+  // a few rounds of averaging the displacement with the mesh neighbours keep the surface from
+  // crumpling while moving it as a whole.
+  if (options.smoothing_rounds > 0) {
+    std::vector<std::vector<std::uint32_t>> neighbours(aligned.vertices.size());
+    for (const auto& f : aligned.faces) {
+      for (int k = 0; k < 3; ++k) {
+        neighbours[f[std::size_t(k)]].push_back(f[std::size_t((k + 1) % 3)]);
+        neighbours[f[std::size_t(k)]].push_back(f[std::size_t((k + 2) % 3)]);
+      }
+    }
+    std::vector<Eigen::Vector3d> d(aligned.vertices.size()), next(aligned.vertices.size());
+    for (std::size_t i = 0; i < d.size(); ++i) d[i] = closest[i] - aligned.vertices[i];
+    for (int round = 0; round < options.smoothing_rounds; ++round) {
+      tbb::parallel_for(std::size_t(0), d.size(), [&](std::size_t i) {
+        if (neighbours[i].empty()) {
+          next[i] = d[i];
+          return;
+        }
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        for (auto j : neighbours[i]) mean += d[j];
+        next[i] = 0.5 * d[i] + 0.5 * mean / double(neighbours[i].size());
+      });
+      std::swap(d, next);
+    }
+    for (std::size_t i = 0; i < d.size(); ++i) closest[i] = aligned.vertices[i] + d[i];
+  }
   std::vector<Morph> out;
   for (double eps : options.eps) {
     Morph m;

@@ -14,12 +14,13 @@ namespace protofind {
 
 struct MorphOptions {
   std::vector<double> eps = {0.5};         // each in [0, 1]: 1 is the (aligned) source, 0 the destination
-  std::size_t destination_samples = 100000;  // dense samples standing in for the destination's surface
+  std::size_t destination_samples = 100000;  // dense samples standing in for the destination's surface (at least 16 per vertex)
   // Before morphing, the source mesh is refined (each triangle split in four, the surface
   // unchanged) until no edge is longer than this share of its diameter, so that a coarse model
   // can follow the destination's shape; 0 keeps the source's own vertices.
   double max_edge_ratio = 0.03;
   std::size_t max_faces = 150000;  // refinement stops before exceeding this
+  int smoothing_rounds = 2;        // rounds of averaging each vertex's displacement with its neighbours'
   std::uint64_t seed = 1;
   void Check() const;                      // UsageError naming the field
 };
