@@ -2,4 +2,4 @@
 # the matcher stays small and a violation fails to link.
 add_library(protofind_online STATIC search/gradient_pyramid.cpp)
 protofind_target(protofind_online)
-target_link_libraries(protofind_online PUBLIC protofind_common opencv_core opencv_imgproc TBB::tbb)
+target_link_libraries(protofind_online PUBLIC protofind_formats protofind_common opencv_core opencv_imgproc TBB::tbb)

@@ -1,0 +1,73 @@
+#include "formats/pose_range_io.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "common/error.h"
+#include "common/files.h"
+#include "test_util.h"
+
+namespace protofind {
+namespace {
+
+const char* kYaml = R"(# a table seen from a robot's head camera
+longitude_min_deg: -180
+longitude_max_deg: 180
+latitude_min_deg: 10
+latitude_max_deg: 60
+roll_min_deg: -10
+roll_max_deg: 10
+distance_min_m: 0.5
+distance_max_m: 1.2
+camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5, width: 640, height: 480}
+)";
+
+TEST(PoseRangeIo, YamlAndJsonReadTheSame) {
+  testing::TempDir dir;
+  WriteFileAtomic(dir / "range.yaml", kYaml);
+  const PoseRange a = ReadPoseRange(dir / "range.yaml");
+  EXPECT_NEAR(a.latitude_max_rad, 60 * M_PI / 180, 1e-12);
+  EXPECT_DOUBLE_EQ(a.distance_max_m, 1.2);
+  EXPECT_EQ(a.camera.width, 640);
+  WritePoseRange(dir / "range.json", a);
+  const PoseRange b = ReadPoseRange(dir / "range.json");
+  EXPECT_NEAR(b.longitude_min_rad, a.longitude_min_rad, 1e-12);
+  EXPECT_NEAR(b.roll_max_rad, a.roll_max_rad, 1e-12);
+  EXPECT_DOUBLE_EQ(b.camera.cx, 319.5);
+}
+
+void ExpectError(const std::string& text, const std::string& needle) {
+  testing::TempDir dir;
+  WriteFileAtomic(dir / "r.yaml", text);
+  try {
+    ReadPoseRange(dir / "r.yaml");
+    FAIL() << "accepted: " << text;
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kBadInput);
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("r.yaml"), std::string::npos) << msg;
+    EXPECT_NE(msg.find(needle), std::string::npos) << msg;
+  }
+}
+
+std::string Replace(std::string s, const std::string& from, const std::string& to) {
+  s.replace(s.find(from), from.size(), to);
+  return s;
+}
+
+TEST(PoseRangeIo, ErrorsNameTheField) {
+  ExpectError(Replace(kYaml, "latitude_max_deg: 60", "latitude_max_deg: 120"), "latitude_max_deg");
+  ExpectError(Replace(kYaml, "distance_min_m: 0.5", "distance_min_m: 2"), "larger than distance_max_m");
+  ExpectError(Replace(kYaml, "roll_min_deg: -10\n", ""), "'roll_min_deg' is missing");
+  ExpectError(Replace(kYaml, "latitude_min_deg", "lattitude_min_deg"), "unknown field 'lattitude_min_deg'");
+  ExpectError(Replace(kYaml, "fx: 525", "fx: -1"), "camera.fx");
+  ExpectError(Replace(kYaml, "width: 640", "width: 640.5"), "camera.width");
+  ExpectError(Replace(kYaml, "fy: 525", "fy: many"), "camera.fy");
+  ExpectError(Replace(kYaml, ", height: 480", ", height: 480, skew: 0"), "camera.skew");
+  ExpectError("camera: [1, 2", "not valid YAML");
+  ExpectError("- 1\n- 2\n", "expected a pose range");
+}
+
+}  // namespace
+}  // namespace protofind
