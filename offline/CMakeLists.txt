@@ -3,13 +3,13 @@ add_library(protofind_offline STATIC
   database/shapes.cpp database/kitchen.cpp database/make_database.cpp
   align/kdtree.cpp align/cube_rotations.cpp align/alignment.cpp align/recovery.cpp align/morph.cpp align/morph_models.cpp
   select/d2.cpp select/histogram_distance.cpp select/kmeans.cpp select/selection.cpp select/bench_selection.cpp
-  views/view_sampling.cpp
+  views/view_sampling.cpp views/edge_views.cpp
   render/thumbnail.cpp render/contact_sheet.cpp
   commands.cpp)
 protofind_target(protofind_offline)
 target_link_libraries(protofind_offline
   PUBLIC protofind_formats protofind_formats_mesh protofind_common ${OpenCV_LIBS} TBB::tbb
-  PRIVATE PkgConfig::HTTPLIB ssl crypto)
+  PRIVATE PkgConfig::HTTPLIB ssl crypto embree)
 
 add_executable(protofind protofind_main.cpp)
 protofind_target(protofind)

@@ -1,0 +1,57 @@
+#pragma once
+// The edges a camera sees of a model (Ulrich et al. PAMI 2012; Klank et al. 2009, III-D): the
+// silhouette (contour) edges of the view and the crease edges where faces meet at `crease_deg`
+// or more, with every hidden part removed by ray casting against the whole mesh (Embree).
+// Edges are sampled along their projection; each sample keeps its image position, the 2D
+// gradient direction (normal to the projected edge, polarity free) and its 3D point.
+//
+// Embree stays inside edge_views.cpp; this header is plain.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <memory>
+#include <vector>
+
+#include "common/camera.h"
+#include "common/mesh.h"
+
+namespace protofind {
+
+struct EdgeViewOptions {
+  double crease_deg = 30.0;     // faces meeting at this angle or more make an edge, [0, 180]
+  double sample_step_px = 1.0;  // spacing of samples along a projected edge, pixels
+  void Check() const;
+};
+
+struct EdgeFeature {
+  Eigen::Vector2f pixel;         // image position (x right, y down), pixels
+  float direction_rad = 0;       // gradient direction in [0, pi): normal to the projected edge
+  Eigen::Vector3f point_m;       // the sample's point on the model, object frame
+  bool silhouette = false;       // from a contour edge (else a crease or a boundary edge)
+};
+
+// The model prepared once (edge list, adjacency, the ray-casting scene) for many views.
+class EdgeViewRenderer {
+ public:
+  // InputError for an empty or degenerate mesh.
+  EdgeViewRenderer(const Mesh& mesh, const EdgeViewOptions& options = {});
+  ~EdgeViewRenderer();
+  EdgeViewRenderer(const EdgeViewRenderer&) = delete;
+  EdgeViewRenderer& operator=(const EdgeViewRenderer&) = delete;
+
+  // Visible edge samples for one view. Thread-safe: views may render in parallel.
+  std::vector<EdgeFeature> Render(const Eigen::Isometry3d& camera_from_object, const CameraIntrinsics& camera) const;
+
+  // Whether the point (object frame) is seen from the camera centre, nothing else in between.
+  bool Visible(const Eigen::Vector3d& point, const Eigen::Vector3d& camera_centre) const;
+
+  std::size_t crease_edges() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Visibility by testing every triangle (Moller-Trumbore); for tests of the accelerated one.
+bool VisibleBruteForce(const Mesh& mesh, const Eigen::Vector3d& point, const Eigen::Vector3d& camera_centre);
+
+}  // namespace protofind

@@ -1,0 +1,97 @@
+#include "offline/views/edge_views.h"
+
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "common/error.h"
+#include "common/random.h"
+#include "offline/database/shapes.h"
+#include "offline/views/view_sampling.h"
+
+namespace protofind {
+namespace {
+
+const CameraIntrinsics kCamera{500, 500, 320, 240, 640, 480};
+
+// Seen from above one corner: of a cube's 12 edges, the 3 meeting at the far, lower corner are hidden.
+TEST(EdgeViews, CubeFromACornerShowsNineEdges) {
+  const Mesh cube = shapes::Box({0, 0, 0}, {0.1, 0.1, 0.1});
+  const EdgeViewRenderer r(cube);
+  EXPECT_EQ(r.crease_edges(), 12u) << "the diagonals of the faces are flat, not edges";
+  const ViewPose view{M_PI / 4, 0.6, 0.5};
+  const auto features = r.Render(view.camera_from_object(), kCamera);
+  ASSERT_FALSE(features.empty());
+  // Which cube edges have visible samples: an edge is the set of points with two coordinates at
+  // +-0.05.
+  std::map<std::string, int> seen;
+  for (const auto& f : features) {
+    std::string key;
+    for (int k = 0; k < 3; ++k) key += std::abs(std::abs(f.point_m[k]) - 0.05f) < 1e-4f ? (f.point_m[k] > 0 ? '+' : '-') : '*';
+    seen[key]++;
+  }
+  EXPECT_EQ(seen.size(), 9u);
+  // The hidden corner is (-x, -y, -z) for a camera at +x +y above: its three edges are absent.
+  for (const std::string hidden : {"--*", "-*-", "*--"}) EXPECT_EQ(seen.count(hidden), 0u) << hidden;
+  for (const auto& [edge, n] : seen) EXPECT_GT(n, 10) << edge;
+}
+
+TEST(EdgeViews, ObjectBehindAnotherIsHidden) {
+  Mesh scene = shapes::Box({0, 0, 0}, {0.2, 0.2, 0.2});         // in front
+  shapes::Add(&scene, shapes::Box({-0.5, 0, 0}, {0.1, 0.1, 0.1}));  // behind it, along -x
+  const EdgeViewRenderer r(scene);
+  const ViewPose view{0.0, 0.0, 1.0};  // camera on +x looking toward -x
+  for (const auto& f : r.Render(view.camera_from_object(), kCamera)) {
+    EXPECT_GT(f.point_m.x(), -0.3f) << "an edge of the hidden box shows at " << f.point_m.transpose();
+  }
+  // From the side both boxes show.
+  int far_box = 0;
+  for (const auto& f : r.Render(ViewPose{M_PI / 2, 0.0, 1.5}.camera_from_object(), kCamera)) far_box += f.point_m.x() < -0.3f;
+  EXPECT_GT(far_box, 50);
+}
+
+TEST(EdgeViews, VisibilityEqualsBruteForceRayCasting) {
+  Rng g(4);
+  Mesh mesh = shapes::Box({0, 0, 0}, {0.1, 0.2, 0.1});
+  shapes::Add(&mesh, shapes::Moved(shapes::Ellipsoid({0, 0, 0}, 0.05, 0.05, 0.08, 12, 8), {0.12, 0.05, 0}));
+  shapes::Add(&mesh, shapes::Box({-0.1, -0.15, 0.05}, {0.05, 0.05, 0.2}));
+  const EdgeViewRenderer r(mesh);
+  int agree = 0, total = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector3d eye(g.Uniform(-1, 1), g.Uniform(-1, 1), g.Uniform(-1, 1));
+    const Eigen::Vector3d target(g.Uniform(-0.15, 0.2), g.Uniform(-0.2, 0.15), g.Uniform(-0.1, 0.15));
+    const Eigen::Vector3d e = eye.normalized() * 0.8;
+    // Points on the surface matter; aim at a vertex neighbourhood and at free space alike.
+    const Eigen::Vector3d p = i % 2 ? Eigen::Vector3d(mesh.vertices[g.Below(mesh.vertices.size())]) : target;
+    agree += r.Visible(p, e) == VisibleBruteForce(mesh, p, e);
+    ++total;
+  }
+  EXPECT_GE(agree, total - 3) << "float rays may differ only at grazing contacts";
+}
+
+TEST(EdgeViews, CreaseThresholdAndSilhouettes) {
+  // A 12-sided cylinder: neighbouring sides meet at 30 degrees; the rims are 90 degrees.
+  std::vector<Eigen::Vector2d> profile = {{0, 0}, {0.05, 0}, {0.05, 0.1}, {0, 0.1}};
+  const Mesh cylinder = shapes::Lathe(profile, 12);
+  EdgeViewOptions strict;
+  strict.crease_deg = 29.0;
+  EdgeViewOptions loose;
+  loose.crease_deg = 31.0;
+  EXPECT_EQ(EdgeViewRenderer(cylinder, strict).crease_edges(), 12u + 24u) << "sides and rims";
+  EXPECT_EQ(EdgeViewRenderer(cylinder, loose).crease_edges(), 24u) << "rims only";
+  // A smooth sphere has no creases; what shows is its contour.
+  const Mesh sphere = shapes::Ellipsoid({0, 0, 0}, 0.05, 0.05, 0.05, 48, 24);
+  const EdgeViewRenderer r(sphere);
+  EXPECT_EQ(r.crease_edges(), 0u);
+  const auto features = r.Render(ViewPose{0.3, 0.2, 0.5}.camera_from_object(), kCamera);
+  ASSERT_GT(features.size(), 100u);
+  for (const auto& f : features) {
+    EXPECT_TRUE(f.silhouette);
+    // The contour of a sphere of radius 5 cm at 0.5 m is a circle of about 50 px around the centre.
+    EXPECT_NEAR((f.pixel - Eigen::Vector2f(320, 240)).norm(), 50.3f, 3.0f);
+  }
+  EXPECT_THROW(EdgeViewRenderer(sphere, EdgeViewOptions{200, 1}), Error);
+}
+
+}  // namespace
+}  // namespace protofind
