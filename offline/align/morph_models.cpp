@@ -1,7 +1,5 @@
 #include "offline/align/morph_models.h"
 
-#include <tbb/global_control.h>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -15,29 +13,16 @@
 #include "common/files.h"
 #include "common/hash.h"
 #include "common/log.h"
+#include "common/threading.h"
 #include "common/version.h"
 #include "offline/render/thumbnail.h"
 #include "offline/select/selection.h"
+#include "offline/sources/fetch.h"
+#include "offline/sources/load_options.h"
 
 namespace fs = std::filesystem;
 
 namespace protofind {
-namespace {
-
-std::unique_ptr<tbb::global_control> LimitThreads(int threads) {
-  if (threads < 0) throw UsageError("--threads: must be >= 0");
-  const int n = threads > 0 ? threads : int(std::thread::hardware_concurrency());
-  return std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, std::size_t(std::max(1, n)));
-}
-
-MeshLoadOptions LoadOptionsOf(const nlohmann::json& m) {
-  MeshLoadOptions o;
-  if (m.contains("units") && m["units"].is_string() && !m["units"].get<std::string>().empty()) o.units = m["units"];
-  if (m.contains("up_axis") && m["up_axis"].is_string() && !m["up_axis"].get<std::string>().empty()) o.up_axis = m["up_axis"];
-  return o;
-}
-
-}  // namespace
 
 void AlignModelsOptions::Check() const {
   if (source.empty()) throw UsageError("--source: a mesh file is required");
@@ -137,7 +122,7 @@ MorphModelsSummary MorphModels(const MorphModelsOptions& options, const std::str
       throw InputError(options.selection.string() + ": model '" + m.value("name", m.value("uid", "?")) + "' (rank " +
                        std::to_string(rank) + ") names " + file + ", which does not exist");
     }
-    inliers[rank] = {m, LoadMesh(file, LoadOptionsOf(m))};
+    inliers[rank] = {m, LoadMesh(file, ManifestLoadOptions(m))};
   }
   std::vector<std::pair<int, int>> pairs;
   if (options.pairs == "all") {

@@ -1,6 +1,5 @@
 #include "offline/select/bench_selection.h"
 
-#include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
 #include <chrono>
@@ -14,8 +13,11 @@
 #include "common/files.h"
 #include "common/json_file.h"
 #include "common/hash.h"
+#include "common/threading.h"
 #include "common/version.h"
 #include "formats/mesh_io.h"
+#include "offline/sources/fetch.h"
+#include "offline/sources/load_options.h"
 #include "offline/sources/model_source.h"
 
 namespace fs = std::filesystem;
@@ -72,15 +74,11 @@ nlohmann::json BenchSelection(const BenchSelectionOptions& options, std::ostream
   std::vector<std::string> uids(needed.begin(), needed.end());
   std::vector<D2Histogram> hists(uids.size());
   std::vector<std::string> errors(uids.size());
-  const int threads = options.threads > 0 ? options.threads : int(std::thread::hardware_concurrency());
-  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(std::max(1, threads)));
+  const auto limit = LimitThreads(options.threads);
   tbb::parallel_for(std::size_t(0), uids.size(), [&](std::size_t i) {
     const ModelRecord& r = by_uid.at(uids[i]);
     try {
-      MeshLoadOptions load;
-      if (!r.units.empty()) load.units = r.units;
-      if (!r.up_axis.empty()) load.up_axis = r.up_axis;
-      hists[i] = ComputeD2(LoadMesh(db / r.file_name, load).mesh, options.selection.d2);
+      hists[i] = ComputeD2(LoadMesh(db / r.file_name, RecordLoadOptions(r)).mesh, options.selection.d2);
     } catch (const Error& e) {
       errors[i] = e.what();
     }

@@ -1,6 +1,5 @@
 #include "offline/select/selection.h"
 
-#include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
 #include <chrono>
@@ -11,10 +10,12 @@
 #include "common/json_file.h"
 #include "common/hash.h"
 #include "common/log.h"
+#include "common/threading.h"
 #include "common/version.h"
 #include "formats/mesh_io.h"
 #include "offline/render/contact_sheet.h"
 #include "offline/sources/fetch.h"
+#include "offline/sources/load_options.h"
 
 namespace fs = std::filesystem;
 
@@ -126,15 +127,11 @@ SelectModelsSummary SelectModels(const SelectModelsOptions& options, const std::
     std::string error;
   };
   std::vector<Item> items(n);
-  const int threads = options.threads > 0 ? options.threads : int(std::thread::hardware_concurrency());
-  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(std::max(1, threads)));
+  const auto limit = LimitThreads(options.threads);
   tbb::parallel_for(std::size_t(0), n, [&](std::size_t i) {
     const auto& m = models[i];
     try {
-      MeshLoadOptions load;
-      if (m.contains("units") && m["units"].is_string() && !m["units"].get<std::string>().empty()) load.units = m["units"];
-      if (m.contains("up_axis") && m["up_axis"].is_string() && !m["up_axis"].get<std::string>().empty()) load.up_axis = m["up_axis"];
-      items[i].mesh = LoadMesh(root / m["file"].get<std::string>(), load);
+      items[i].mesh = LoadMesh(root / m["file"].get<std::string>(), ManifestLoadOptions(m));
       items[i].d2 = ComputeD2(items[i].mesh.mesh, options.selection.d2);
     } catch (const Error& e) {
       items[i].error = e.what();

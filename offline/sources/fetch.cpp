@@ -1,4 +1,5 @@
 #include "offline/sources/fetch.h"
+#include "offline/sources/load_options.h"
 
 #include <chrono>
 
@@ -13,6 +14,21 @@
 namespace fs = std::filesystem;
 
 namespace protofind {
+
+MeshLoadOptions RecordLoadOptions(const ModelRecord& record) {
+  MeshLoadOptions o;
+  if (!record.units.empty()) o.units = record.units;
+  if (!record.up_axis.empty()) o.up_axis = record.up_axis;
+  return o;
+}
+
+MeshLoadOptions ManifestLoadOptions(const nlohmann::json& entry) {
+  MeshLoadOptions o;
+  for (const auto& [key, field] : {std::pair{"units", &o.units}, std::pair{"up_axis", &o.up_axis}}) {
+    if (entry.contains(key) && entry[key].is_string() && !entry[key].get<std::string>().empty()) *field = entry[key].get<std::string>();
+  }
+  return o;
+}
 
 void FetchOptions::Check() const {
   if (query.empty() || Tokenize(query).empty()) throw UsageError("--query: must name an object (got '" + query + "')");
@@ -55,10 +71,7 @@ FetchSummary FetchModels(const FetchOptions& options, const std::string& command
     entry["file"] = file;
     try {
       entry["sha256"] = source->Fetch(r, options.out / file);
-      MeshLoadOptions load;
-      if (!r.units.empty()) load.units = r.units;
-      if (!r.up_axis.empty()) load.up_axis = r.up_axis;
-      const LoadedMesh mesh = LoadMesh(options.out / file, load);
+      const LoadedMesh mesh = LoadMesh(options.out / file, RecordLoadOptions(r));
       entry["load"] = mesh.report.ToJson();
       entry["faces"] = mesh.mesh.num_faces();
       models.push_back(entry);
