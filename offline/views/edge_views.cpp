@@ -121,33 +121,51 @@ std::size_t EdgeViewRenderer::crease_edges() const {
   return n;
 }
 
-bool EdgeViewRenderer::Visible(const Eigen::Vector3d& point, const Eigen::Vector3d& eye) const {
+namespace {
+
+// The shadow ray from the eye to a point: direction and the length up to which anything met
+// hides the point (less a slack for the point's own faces). The packet and single paths build
+// it the same way, so that they agree to the bit.
+struct ShadowRay {
+  float org[3], dir[3], tfar;
+};
+
+ShadowRay MakeRay(const Eigen::Vector3d& point, const Eigen::Vector3d& eye, double slack_m) {
   const Eigen::Vector3d d = point - eye;
   const double dist = d.norm();
-  if (dist <= 0) return true;
-  const Eigen::Vector3d dir = d / dist;
-  RTCRayHit rh;
-  rh.ray.org_x = float(eye.x());
-  rh.ray.org_y = float(eye.y());
-  rh.ray.org_z = float(eye.z());
-  rh.ray.dir_x = float(dir.x());
-  rh.ray.dir_y = float(dir.y());
-  rh.ray.dir_z = float(dir.z());
-  rh.ray.tnear = 0.f;
-  // Anything met before the point (less a slack for its own faces) hides it.
-  rh.ray.tfar = float(dist * (1.0 - kRelativeSlack) - impl_->slack_m);
-  rh.ray.mask = 0xFFFFFFFFu;
-  rh.ray.flags = 0;
-  rh.ray.time = 0.f;
-  rh.ray.id = 0;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-  if (rh.ray.tfar <= 0) return true;
+  ShadowRay r{};
+  const Eigen::Vector3d dir = dist > 0 ? Eigen::Vector3d(d / dist) : Eigen::Vector3d::UnitZ();
+  for (int k = 0; k < 3; ++k) {
+    r.org[k] = float(eye[k]);
+    r.dir[k] = float(dir[k]);
+  }
+  r.tfar = float(dist * (1.0 - kRelativeSlack) - slack_m);
+  return r;
+}
+
+}  // namespace
+
+bool EdgeViewRenderer::Visible(const Eigen::Vector3d& point, const Eigen::Vector3d& eye) const {
+  const ShadowRay s = MakeRay(point, eye, impl_->slack_m);
+  if (!(s.tfar > 0)) return true;
+  RTCRay ray;
+  ray.org_x = s.org[0];
+  ray.org_y = s.org[1];
+  ray.org_z = s.org[2];
+  ray.dir_x = s.dir[0];
+  ray.dir_y = s.dir[1];
+  ray.dir_z = s.dir[2];
+  ray.tnear = 0.f;
+  ray.tfar = s.tfar;
+  ray.mask = 0xFFFFFFFFu;
+  ray.flags = 0;
+  ray.time = 0.f;
+  ray.id = 0;
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
-  rtcOccluded1(impl_->scene, &ctx, &rh.ray);
+  rtcOccluded1(impl_->scene, &ctx, &ray);
   // rtcOccluded1 sets tfar to -inf when something is in the way.
-  return rh.ray.tfar >= 0.f;
+  return ray.tfar >= 0.f;
 }
 
 std::vector<EdgeFeature> EdgeViewRenderer::Render(const Eigen::Isometry3d& camera_from_object, const CameraIntrinsics& k) const {
@@ -187,10 +205,50 @@ std::vector<EdgeFeature> EdgeViewRenderer::Render(const Eigen::Isometry3d& camer
       Eigen::Vector2d px;
       if (!project(p, &px)) continue;
       if (px.x() < 0 || px.y() < 0 || px.x() >= k.width || px.y() >= k.height) continue;
-      if (!Visible(p, eye)) continue;
       out.push_back({px.cast<float>(), float(direction), p.cast<float>(), silhouette});
     }
   }
+  // Hidden-part removal: keep the candidates the eye sees, in their order.
+  std::vector<char> visible(out.size(), 1);
+  if (!m.options.ray_packets) {
+    for (std::size_t i = 0; i < out.size(); ++i) visible[i] = Visible(out[i].point_m.cast<double>(), eye);
+  } else {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    for (std::size_t base = 0; base < out.size(); base += 16) {
+      alignas(64) RTCRay16 rays;
+      alignas(64) int valid[16];
+      for (int j = 0; j < 16; ++j) {
+        const std::size_t i = base + std::size_t(j);
+        valid[j] = 0;
+        if (i >= out.size()) continue;
+        const ShadowRay s = MakeRay(out[i].point_m.cast<double>(), eye, m.slack_m);
+        if (!(s.tfar > 0)) continue;  // at the eye: seen
+        valid[j] = -1;
+        rays.org_x[j] = s.org[0];
+        rays.org_y[j] = s.org[1];
+        rays.org_z[j] = s.org[2];
+        rays.dir_x[j] = s.dir[0];
+        rays.dir_y[j] = s.dir[1];
+        rays.dir_z[j] = s.dir[2];
+        rays.tnear[j] = 0.f;
+        rays.tfar[j] = s.tfar;
+        rays.mask[j] = 0xFFFFFFFFu;
+        rays.flags[j] = 0;
+        rays.time[j] = 0.f;
+        rays.id[j] = unsigned(j);
+      }
+      rtcOccluded16(valid, m.scene, &ctx, &rays);
+      for (int j = 0; j < 16; ++j) {
+        if (valid[j]) visible[base + std::size_t(j)] = rays.tfar[j] >= 0.f;
+      }
+    }
+  }
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (visible[i]) out[kept++] = out[i];
+  }
+  out.resize(kept);
   return out;
 }
 

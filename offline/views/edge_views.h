@@ -19,6 +19,7 @@ namespace protofind {
 struct EdgeViewOptions {
   double crease_deg = 30.0;     // faces meeting at this angle or more make an edge, [0, 180]
   double sample_step_px = 1.0;  // spacing of samples along a projected edge, pixels
+  bool ray_packets = true;      // cast visibility rays 16 at a time (same answers, faster)
   void Check() const;
 };
 

@@ -90,7 +90,25 @@ TEST(EdgeViews, CreaseThresholdAndSilhouettes) {
     // The contour of a sphere of radius 5 cm at 0.5 m is a circle of about 50 px around the centre.
     EXPECT_NEAR((f.pixel - Eigen::Vector2f(320, 240)).norm(), 50.3f, 3.0f);
   }
-  EXPECT_THROW(EdgeViewRenderer(sphere, EdgeViewOptions{200, 1}), Error);
+  EXPECT_THROW(EdgeViewRenderer(sphere, EdgeViewOptions{200, 1, true}), Error);
+}
+
+TEST(EdgeViews, RayPacketsGiveTheSameFeatures) {
+  Mesh mesh = shapes::Ellipsoid({0, 0, 0.05}, 0.05, 0.04, 0.05, 24, 12);
+  shapes::Add(&mesh, shapes::Box({0.02, 0.03, 0.02}, {0.04, 0.04, 0.04}));
+  EdgeViewOptions single;
+  single.ray_packets = false;
+  const EdgeViewRenderer a(mesh), b(mesh, single);
+  for (const ViewPose& v : {ViewPose{0.2, 0.3, 0.4}, ViewPose{2.0, -0.2, 0.3}, ViewPose{4.0, 1.2, 0.5}}) {
+    const auto fa = a.Render(v.camera_from_object(), kCamera);
+    const auto fb = b.Render(v.camera_from_object(), kCamera);
+    ASSERT_EQ(fa.size(), fb.size());
+    ASSERT_GT(fa.size(), 50u);
+    for (std::size_t i = 0; i < fa.size(); ++i) {
+      ASSERT_EQ(fa[i].pixel, fb[i].pixel) << i;
+      ASSERT_EQ(fa[i].point_m, fb[i].point_m) << i;
+    }
+  }
 }
 
 }  // namespace
