@@ -10,6 +10,7 @@ namespace protofind {
 void ViewSamplingOptions::Check() const {
   if (!(pixel_step > 0 && pixel_step <= 100)) throw UsageError("pixel_step: must be in (0, 100]");
   if (levels < 1 || levels > 8) throw UsageError("levels: " + std::to_string(levels) + " is outside [1, 8]");
+  if (finest_level < 0 || finest_level >= levels) throw UsageError("finest_level: must be in [0, levels)");
 }
 
 Eigen::Isometry3d ViewPose::camera_from_object() const {
@@ -64,9 +65,9 @@ std::vector<ViewLevel> SampleViews(const PoseRange& range, double object_radius_
   range.Check("pose range");
   if (!(object_radius_m > 0) || !std::isfinite(object_radius_m)) throw UsageError("object radius must be > 0");
   const double f = 0.5 * (range.camera.fx + range.camera.fy);
-  std::vector<ViewLevel> levels(std::size_t(options.levels));
-  for (int l = 0; l < options.levels; ++l) {
-    ViewLevel& lv = levels[std::size_t(l)];
+  std::vector<ViewLevel> levels(std::size_t(options.levels - options.finest_level));
+  for (int l = options.finest_level; l < options.levels; ++l) {
+    ViewLevel& lv = levels[std::size_t(l - options.finest_level)];
     lv.level = l;
     const double px = options.pixel_step * std::pow(2.0, l);
     // A viewpoint rotation by a moves a model point at radius r by about f * r * a / d pixels;

@@ -18,6 +18,7 @@ namespace protofind {
 struct ViewSamplingOptions {
   double pixel_step = 1.0;  // largest edge displacement between neighbouring views at their level, pixels
   int levels = 4;           // pyramid levels, [1, 8]
+  int finest_level = 0;     // levels below this are not sampled (they are the largest), [0, levels)
   void Check() const;
 };
 
@@ -37,7 +38,8 @@ struct ViewLevel {
 };
 
 // `object_radius_m`: radius of the sphere around the object origin holding the model. UsageError
-// for bad options or a radius <= 0. Levels run from 0 (finest) up.
+// for bad options or a radius <= 0. The result holds levels finest_level .. levels - 1, finest
+// first.
 std::vector<ViewLevel> SampleViews(const PoseRange& range, double object_radius_m, const ViewSamplingOptions& options = {});
 
 }  // namespace protofind

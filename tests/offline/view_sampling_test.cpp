@@ -87,6 +87,16 @@ TEST(ViewSampling, NeighbouringViewsDifferByAboutAPixel) {
   for (int p : levels.back().parent) EXPECT_EQ(p, -1);
 }
 
+TEST(ViewSampling, FinestLevelSkipsTheLargestLevels) {
+  const auto all = SampleViews(Range(), 0.06, {1.0, 3, 0});
+  const auto coarse = SampleViews(Range(), 0.06, {1.0, 3, 1});
+  ASSERT_EQ(coarse.size(), 2u);
+  EXPECT_EQ(coarse[0].level, 1);
+  EXPECT_EQ(coarse[0].views.size(), all[1].views.size());
+  EXPECT_EQ(coarse[0].parent, all[1].parent);
+  EXPECT_THROW(SampleViews(Range(), 0.06, {1.0, 3, 3}), Error);
+}
+
 TEST(ViewSampling, FullCircleDoesNotRepeatAndBadInputIsRefused) {
   PoseRange r = Range();
   r.longitude_min_rad = -M_PI;
