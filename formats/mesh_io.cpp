@@ -354,8 +354,9 @@ void WriteMesh(const fs::path& path, const Mesh& mesh, const MeshWriteOptions& o
     const auto scene = MakeScene(v, mesh);
     Assimp::Exporter exporter;
     // A glTF writes its buffer beside itself under the file's own stem; write under the final
-    // name in a private folder, then move the pieces.
-    const fs::path stage = out.temp_path();
+    // name in a private folder (removed on the way out), then move the pieces.
+    const AtomicOutput stage_dir(path);
+    const fs::path& stage = stage_dir.temp_path();
     EnsureDirectory(stage);
     const fs::path staged = stage / path.filename();
     if (exporter.Export(scene.get(), format_id, staged.string()) != AI_SUCCESS) {
@@ -382,11 +383,7 @@ void WriteMesh(const fs::path& path, const Mesh& mesh, const MeshWriteOptions& o
       fs::rename(entry.path(), path.parent_path() / entry.path().filename(), ec);
       if (ec) throw OutputError(entry.path().string() + ": cannot move into place (" + ec.message() + ")");
     }
-    const fs::path final_tmp = fs::path(stage.string() + ".file");
-    fs::rename(staged, final_tmp, ec);
-    if (ec) throw OutputError(path.string() + ": cannot move into place (" + ec.message() + ")");
-    fs::remove_all(stage, ec);
-    fs::rename(final_tmp, stage, ec);
+    fs::rename(staged, out.temp_path(), ec);
     if (ec) throw OutputError(path.string() + ": cannot move into place (" + ec.message() + ")");
   }
   out.Commit();

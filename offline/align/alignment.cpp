@@ -90,7 +90,7 @@ void Correspond(const std::vector<Eigen::Vector3d>& source, std::size_t count, c
 }
 
 // The similarity (or rigid) transform that best maps source[i] onto target[match[i]] over the
-// kept correspondences (Umeyama 1991).
+// kept correspondences, i < match.size() (Umeyama 1991).
 Pose FitPose(const std::vector<Eigen::Vector3d>& source, const std::vector<Eigen::Vector3d>& target,
              const std::vector<std::uint32_t>& match, const std::vector<char>& keep, bool with_scale, double min_scale,
              double max_scale) {
@@ -152,7 +152,6 @@ IcpRun RunIcp(const std::vector<Eigen::Vector3d>& source, std::size_t count, con
   const double hi = o.estimate_scale ? initial_scale * o.max_scale_change : initial_scale;
   std::vector<std::uint32_t> match;
   std::vector<double> dist;
-  const std::vector<Eigen::Vector3d> sub(source.begin(), source.begin() + std::ptrdiff_t(count));
   IcpRun run;
   double previous = std::numeric_limits<double>::infinity();
   for (int it = 0; it < iterations; ++it) {
@@ -163,7 +162,7 @@ IcpRun RunIcp(const std::vector<Eigen::Vector3d>& source, std::size_t count, con
     run.iterations = it;
     if (previous - mean < o.tolerance * previous) break;
     previous = mean;
-    pose = FitPose(sub, tree.points(), match, Keep(dist, o.trim), o.estimate_scale, lo, hi);
+    pose = FitPose(source, tree.points(), match, Keep(dist, o.trim), o.estimate_scale, lo, hi);
   }
   return run;
 }

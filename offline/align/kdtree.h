@@ -19,7 +19,6 @@ class KdTree {
   Hit Nearest(const Eigen::Vector3d& query) const;
 
   std::size_t size() const { return points_.size(); }
-  const Eigen::Vector3d& point(std::size_t i) const { return points_[order_[i]]; }
   const std::vector<Eigen::Vector3d>& points() const { return points_; }
 
  private:

@@ -1,6 +1,5 @@
 #include "offline/align/morph_models.h"
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <chrono>
@@ -98,9 +97,7 @@ void WritePicture(const fs::path& path, const std::vector<std::vector<std::pair<
       cv::putText(sheet, rows[r][c].second.substr(0, 26), {x + 2, y + tile + 15}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0}, 1, cv::LINE_AA);
     }
   }
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", sheet, png)) throw OutputError(path.string() + ": cannot encode the picture");
-  WriteFileAtomic(path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+  WritePng(path, sheet);
 }
 
 }  // namespace

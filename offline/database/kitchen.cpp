@@ -245,7 +245,7 @@ Mesh Trophy(Rng& g, int d) {  // "cup", "bowl"
   Mesh cup = Vessel(CupProfile(r * 0.3, r, r * 1.3, r * 0.2, Steps(d)), 0.003, 0.01, Segments(d));
   Add(&m, Moved(cup, {0, 0, 0.04 + hb}));
   for (double s : {1.0, -1.0}) {
-    Add(&m, Rotated(Moved(SideHandle(r, hb + 0.04 + r * 0.3, hb + 0.04 + r * 1.2, r * 0.5, 0.005, d), {0, 0, 0}), s > 0 ? 0 : M_PI));
+    Add(&m, Rotated(SideHandle(r, hb + 0.04 + r * 0.3, hb + 0.04 + r * 1.2, r * 0.5, 0.005, d), s > 0 ? 0 : M_PI));
   }
   return m;
 }

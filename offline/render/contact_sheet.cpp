@@ -1,6 +1,5 @@
 #include "offline/render/contact_sheet.h"
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -62,9 +61,7 @@ void WriteContactSheet(const std::filesystem::path& path, const std::vector<Shee
     }
     y += tile + label_h + margin;
   }
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", sheet, png)) throw OutputError(path.string() + ": cannot encode the picture");
-  WriteFileAtomic(path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+  WritePng(path, sheet);
 }
 
 }  // namespace protofind

@@ -1,10 +1,21 @@
 #include "offline/render/thumbnail.h"
 
+#include <opencv2/imgcodecs.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
+#include "common/error.h"
+#include "common/files.h"
+
 namespace protofind {
+
+void WritePng(const std::filesystem::path& path, const cv::Mat& image) {
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", image, png)) throw OutputError(path.string() + ": cannot encode the picture");
+  WriteFileAtomic(path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+}
 
 cv::Mat RenderThumbnail(const Mesh& mesh, const ThumbnailOptions& o) {
   const int s = o.size_px;

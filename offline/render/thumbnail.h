@@ -3,6 +3,8 @@
 // no window, no GPU, same pixels on every machine.
 #include <opencv2/core.hpp>
 
+#include <filesystem>
+
 #include "common/mesh.h"
 
 namespace protofind {
@@ -17,6 +19,9 @@ struct ThumbnailOptions {
   double frame_half_size_m = 0.0;
   Eigen::Vector3d frame_center = Eigen::Vector3d::Zero();
 };
+
+// Writes an 8-bit picture as PNG through a temporary name; OutputError naming the path.
+void WritePng(const std::filesystem::path& path, const cv::Mat& image);
 
 // A shaded, orthographic picture of the whole mesh, fitted to the frame (BGR, 8 bit).
 cv::Mat RenderThumbnail(const Mesh& mesh, const ThumbnailOptions& options = {});

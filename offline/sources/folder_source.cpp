@@ -70,26 +70,19 @@ double RelevanceScore(const ModelRecord& record, const std::vector<std::string>&
   const auto name_tokens = MatchTokens(record.name);
   std::vector<std::vector<std::string>> tag_tokens;
   for (const auto& t : record.tags) tag_tokens.push_back(MatchTokens(t));
-  auto contains = [](const std::vector<std::string>& hay, const std::vector<std::string>& needle) {
-    if (needle.empty() || needle.size() > hay.size()) return false;
-    for (std::size_t i = 0; i + needle.size() <= hay.size(); ++i) {
-      if (std::equal(needle.begin(), needle.end(), hay.begin() + std::ptrdiff_t(i))) return true;
-    }
-    return false;
-  };
   double best = 0.0;
   for (const auto& p : phrases) {
     const auto words = MatchTokens(p);
-    if (contains(name_tokens, words)) best = std::max(best, 3.0);
+    if (ContainsPhrase(name_tokens, words)) best = std::max(best, 3.0);
     for (const auto& t : tag_tokens) {
-      if (contains(t, words)) best = std::max(best, 2.0);
+      if (ContainsPhrase(t, words)) best = std::max(best, 2.0);
     }
   }
   if (best == 0.0) return 0.0;
   for (const auto& q : qualifiers) {
     const std::vector<std::string> word = {Singular(q)};
-    bool found = contains(name_tokens, word);
-    for (const auto& t : tag_tokens) found = found || contains(t, word);
+    bool found = ContainsPhrase(name_tokens, word);
+    for (const auto& t : tag_tokens) found = found || ContainsPhrase(t, word);
     if (found) best += 0.5;
   }
   return best;

@@ -66,6 +66,10 @@ std::size_t FindPhrase(const std::vector<std::string>& tokens, const std::vector
 
 }  // namespace
 
+bool ContainsPhrase(const std::vector<std::string>& tokens, const std::vector<std::string>& phrase) {
+  return FindPhrase(tokens, phrase) != std::string::npos;
+}
+
 LabelSet LabelSet::Default() { return FromFile(ShippedDataFile("labels.json")); }
 
 LabelSet LabelSet::FromFile(const std::filesystem::path& path) {

@@ -16,6 +16,8 @@ std::string JoinTokens(const std::vector<std::string>& tokens);
 std::string Singular(const std::string& word);
 // Tokenize, then Singular on every word: what names, tags and queries are compared as.
 std::vector<std::string> MatchTokens(const std::string& text);
+// Whether `phrase` stands in `tokens` as a contiguous run of whole words.
+bool ContainsPhrase(const std::vector<std::string>& tokens, const std::vector<std::string>& phrase);
 
 struct Label {
   std::string name;                   // canonical, lower case ("cooking pot")

@@ -72,10 +72,12 @@ struct ModelServer::Impl {
       return;
     }
     count = std::clamp<std::size_t>(count, 1, std::size_t(options.max_page));
-    const auto ranked = RankRecords(records, labels, q, cursor + count);
+    // One entry past the page tells whether a further page exists.
+    const auto ranked = RankRecords(records, labels, q, cursor + count + 1);
+    const bool more = ranked.size() > cursor + count;
     nlohmann::json results = nlohmann::json::array();
     const std::string origin = Origin(req);
-    for (std::size_t i = cursor; i < ranked.size(); ++i) {
+    for (std::size_t i = cursor; i < std::min(ranked.size(), cursor + count); ++i) {
       const ModelRecord& r = ranked[i];
       nlohmann::json tags = nlohmann::json::array();
       for (const auto& t : r.tags) tags.push_back({{"name", t}, {"slug", t}});
@@ -91,8 +93,6 @@ struct ModelServer::Impl {
                                         {"units", r.units},
                                         {"up_axis", r.up_axis}}}});
     }
-    // A further page exists while the full ranking still has entries past this one.
-    const bool more = RankRecords(records, labels, q, cursor + count + 1).size() > cursor + count;
     nlohmann::json doc = {{"results", results},
                           {"cursors", {{"next", more ? nlohmann::json(std::to_string(cursor + count)) : nlohmann::json()},
                                        {"previous", nullptr}}}};
