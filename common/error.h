@@ -15,6 +15,7 @@ enum class ExitCode : int {
   kOutput = 4,     // an output could not be written
   kNetwork = 5,    // a model server could not be reached or answered badly
   kNothingFound = 6,  // a query found nothing to work on (only where a command cannot go on)
+  kInterrupted = 7,   // stopped by SIGTERM / SIGINT; finished work is kept, the same command resumes
 };
 
 class Error : public std::runtime_error {

@@ -5,6 +5,6 @@ add_library(protofind_formats STATIC pose_range_io.cpp view_pack.cpp)
 protofind_target(protofind_formats)
 target_link_libraries(protofind_formats PUBLIC protofind_common PRIVATE yaml-cpp hdf5::hdf5)
 
-add_library(protofind_formats_mesh STATIC mesh_io.cpp)
+add_library(protofind_formats_mesh STATIC mesh_io.cpp ply_reader.cpp)
 protofind_target(protofind_formats_mesh)
 target_link_libraries(protofind_formats_mesh PUBLIC protofind_common PRIVATE assimp::assimp)

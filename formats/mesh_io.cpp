@@ -16,6 +16,7 @@
 
 #include "common/error.h"
 #include "common/files.h"
+#include "formats/ply_reader.h"
 
 namespace fs = std::filesystem;
 
@@ -111,70 +112,71 @@ LoadedMesh LoadMesh(const fs::path& path, const MeshLoadOptions& options) {
   }
   if (bytes == 0) throw InputError(name + ": file is empty");
 
-  Assimp::Importer importer;
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* scene = importer.ReadFile(
-      name, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
-                aiProcess_SortByPType);
-  if (scene == nullptr) {
-    throw InputError(name + ": cannot be read as a mesh (" + importer.GetErrorString() + ")");
-  }
-
   LoadedMesh out;
   MeshLoadReport& report = out.report;
   report.file = name;
   report.format = Lower(path.extension().string());
-  report.input_meshes = scene->mNumMeshes;
-
-  std::size_t triangles = 0;
-  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
-    const aiMesh* mesh = scene->mMeshes[m];
-    if (mesh->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) triangles += mesh->mNumFaces;
-  }
-  if (triangles > options.max_triangles) {
-    throw InputError(name + ": " + std::to_string(triangles) + " triangles, over the limit of " +
-                     std::to_string(options.max_triangles) + " (max_triangles)");
-  }
-
+  const std::string& fmt = report.format;
   Mesh& mesh = out.mesh;
-  mesh.faces.reserve(triangles);
-  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
-    const aiMesh* in = scene->mMeshes[m];
-    if (!(in->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
-    const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
-    for (unsigned v = 0; v < in->mNumVertices; ++v) {
-      const aiVector3D& p = in->mVertices[v];
-      mesh.vertices.emplace_back(p.x, p.y, p.z);
-    }
-    for (unsigned f = 0; f < in->mNumFaces; ++f) {
-      const aiFace& face = in->mFaces[f];
-      if (face.mNumIndices != 3) continue;
-      mesh.faces.push_back({base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]});
-    }
-  }
-
-  // What the file states about its unit and up axis, as assimp hands it over. COLLADA and 3DS
-  // arrive already converted by the importer to metres (COLLADA) and +y up.
+  // What the file states about its unit and up axis. COLLADA and 3DS arrive already converted by
+  // the importer to metres (COLLADA) and +y up.
   double file_units = 0.0;
   std::string file_up;
-  const std::string& fmt = report.format;
-  if (fmt == ".gltf" || fmt == ".glb") {
-    file_units = 1.0;
-    file_up = "+y";
-  } else if (fmt == ".dae") {
-    file_units = 1.0;
-    file_up = "+y";
-  } else if (fmt == ".3ds") {
-    file_up = "+y";
-  } else if (fmt == ".fbx") {
-    double unit_cm = 0.0;
-    float unit_cm_f = 0.0f;
-    if (Meta(scene, "UnitScaleFactor", &unit_cm) && unit_cm > 0) file_units = unit_cm / 100.0;
-    else if (Meta(scene, "UnitScaleFactor", &unit_cm_f) && unit_cm_f > 0) file_units = unit_cm_f / 100.0;
-    int up = -1, sign = 1;
-    if (Meta(scene, "UpAxis", &up) && up >= 0 && up <= 2) {
-      Meta(scene, "UpAxisSign", &sign);
-      file_up = std::string(sign < 0 ? "-" : "+") + "xyz"[up];
+  Assimp::Importer importer;
+  if (fmt == ".ply") {
+    mesh = ReadPly(ReadFileBytes(path), name);
+    report.input_meshes = 1;
+    if (mesh.faces.size() > options.max_triangles) {
+      throw InputError(name + ": " + std::to_string(mesh.faces.size()) + " triangles, over the limit of " +
+                       std::to_string(options.max_triangles) + " (max_triangles)");
+    }
+  } else {
+    importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+    const aiScene* scene = importer.ReadFile(
+        name, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices | aiProcess_SortByPType);
+    if (scene == nullptr) {
+      throw InputError(name + ": cannot be read as a mesh (" + importer.GetErrorString() + ")");
+    }
+    report.input_meshes = scene->mNumMeshes;
+    std::size_t triangles = 0;
+    for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+      const aiMesh* in = scene->mMeshes[m];
+      if (in->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) triangles += in->mNumFaces;
+    }
+    if (triangles > options.max_triangles) {
+      throw InputError(name + ": " + std::to_string(triangles) + " triangles, over the limit of " +
+                       std::to_string(options.max_triangles) + " (max_triangles)");
+    }
+    mesh.faces.reserve(triangles);
+    for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+      const aiMesh* in = scene->mMeshes[m];
+      if (!(in->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+      const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
+      for (unsigned v = 0; v < in->mNumVertices; ++v) {
+        const aiVector3D& p = in->mVertices[v];
+        mesh.vertices.emplace_back(p.x, p.y, p.z);
+      }
+      for (unsigned f = 0; f < in->mNumFaces; ++f) {
+        const aiFace& face = in->mFaces[f];
+        if (face.mNumIndices != 3) continue;
+        mesh.faces.push_back({base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]});
+      }
+    }
+    if (fmt == ".gltf" || fmt == ".glb" || fmt == ".dae") {
+      file_units = 1.0;
+      file_up = "+y";
+    } else if (fmt == ".3ds") {
+      file_up = "+y";
+    } else if (fmt == ".fbx") {
+      double unit_cm = 0.0;
+      float unit_cm_f = 0.0f;
+      if (Meta(scene, "UnitScaleFactor", &unit_cm) && unit_cm > 0) file_units = unit_cm / 100.0;
+      else if (Meta(scene, "UnitScaleFactor", &unit_cm_f) && unit_cm_f > 0) file_units = unit_cm_f / 100.0;
+      int up = -1, sign = 1;
+      if (Meta(scene, "UpAxis", &up) && up >= 0 && up <= 2) {
+        Meta(scene, "UpAxisSign", &sign);
+        file_up = std::string(sign < 0 ? "-" : "+") + "xyz"[up];
+      }
     }
   }
 

@@ -197,8 +197,9 @@ void WriteViewPack(const fs::path& path, const ViewPack& pack) {
       WriteStringAttr(g, "sha256", m.sha256, where);
       WriteScalarAttr<double>(g, "radius_m", H5T_NATIVE_DOUBLE, m.radius_m, where);
       WriteScalarAttr<std::int64_t>(g, "levels", H5T_NATIVE_INT64, std::int64_t(m.levels.size()), where);
-      for (const ViewPackLevel& l : m.levels) {
-        Handle lg = CreateGroup(g, "level_" + std::to_string(l.level), where);
+      for (std::size_t li = 0; li < m.levels.size(); ++li) {
+        const ViewPackLevel& l = m.levels[li];
+        Handle lg = CreateGroup(g, "level_" + std::to_string(li), where);
         WriteScalarAttr<std::int64_t>(lg, "level", H5T_NATIVE_INT64, l.level, where);
         WriteStringAttr(lg, "content_sha256", LevelHash(l), where);
         const hsize_t n = l.views(), f = l.features.size() / 6;

@@ -4,7 +4,9 @@
 //   /                      attributes format = "protofind-viewpack", format_version, min_reader_version,
 //                          length_unit = "m", tool_version, build_options (JSON), pose_range (JSON)
 //   /models/<i>            attributes name, label, licence, source, sha256 (of the model file), radius_m
-//   /models/<i>/level_<l>  attributes level, content_sha256; datasets
+//   /models/<i>/level_<k>  k-th stored level, finest first; attributes level (the pyramid level it
+//                          serves: features are in pixels of an image 2^level times smaller),
+//                          content_sha256; datasets
 //       view_params        (n, 3) float64: longitude_rad, latitude_rad, distance_m
 //       camera_from_object (n, 4, 4) float64
 //       parent             (n) int32: view index on level l + 1, -1 on the coarsest level

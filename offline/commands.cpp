@@ -12,6 +12,7 @@
 #include "offline/align/morph_models.h"
 #include "offline/database/make_database.h"
 #include "offline/select/bench_selection.h"
+#include "offline/views/build_views.h"
 #include "offline/select/selection.h"
 #include "offline/sources/fetch.h"
 #include "offline/sources/model_server.h"
@@ -91,6 +92,119 @@ Command MorphModelsCommand(const std::string& cl) {
               std::cout << "manifest: " << s.manifest.string() << "\npairs: " << s.pairs << ", morphs: " << s.morphs << "\n";
               if (!o->picture.empty()) std::cout << "picture: " << o->picture.string() << "\n";
               PF_LOG_INFO("morph-models: {} morphs of {} pairs in {:.1f} s", s.morphs, s.pairs, s.seconds);
+              return 0;
+            };
+          }};
+}
+
+void AddBuildViewsFlags(CLI::App& app, BuildViewsOptions* o) {
+  app.add_option("--pose-range", o->pose_range, "pose range file (JSON or YAML: direct ranges or a world description)")->required();
+  app.add_option("--out", o->out, "view pack to write (.h5)")->required();
+  app.add_option("--levels", o->levels, "pyramid levels the views serve")->capture_default_str()->check(CLI::Range(1, 8));
+  app.add_option("--finest-level", o->finest_level, "finest level stored; -1: the finest within --max-views-per-level")->capture_default_str();
+  app.add_option("--max-views-per-level", o->max_views_per_level, "a model needing more views on its finest level is left out")->capture_default_str();
+  app.add_option("--pixel-step", o->sampling.pixel_step, "edge displacement between neighbouring views at their level, pixels")->capture_default_str();
+  app.add_option("--crease-deg", o->edges.crease_deg, "faces meeting at this angle or more make an edge")->capture_default_str()->check(CLI::Range(0.0, 180.0));
+  app.add_option("--sample-step", o->edges.sample_step_px, "spacing of edge samples, pixels")->capture_default_str();
+  app.add_option("--block-views", o->block_views, "views per work unit (the checkpoint and shard grain)")->capture_default_str();
+  app.add_option("--parts-dir", o->parts_dir, "folder of finished units (default: <out>.parts)");
+  app.add_option("--shard", o->shard_text, "build only share i of N (i/N); merge-packs joins the shares");
+  app.add_option("--debug-dir", o->debug_dir, "write pictures of a sample of views here");
+  app.add_option("--debug-views", o->debug_views, "pictures per model")->capture_default_str();
+  app.add_option("--threads", o->threads, "threads (0: all cores)")->capture_default_str();
+}
+
+int ReportBuild(const BuildViewsOptions& o, const BuildViewsSummary& s) {
+  if (o.sharded) {
+    std::cout << "shard: " << o.shard.index << "/" << o.shard.count << "\nparts: " << o.PartsDir().string() << "\nunits: " << s.units
+              << " (rendered now: " << s.units_rendered << ")\n";
+  } else {
+    std::cout << "pack: " << o.out.string() << "\nmodels: " << s.models << " (left out: " << s.left_out << "), views: " << s.views
+              << ", features: " << s.features << "\n";
+  }
+  PF_LOG_INFO("build-views: {} units ({} rendered now) in {:.1f} s", s.units, s.units_rendered, s.seconds);
+  return 0;
+}
+
+Command BuildViewsCommand(const std::string& cl) {
+  return {"build-views", "render the edge views of every model of a manifest over a pose range into an HDF5 view pack",
+          [cl](CLI::App& app) {
+            auto o = std::make_shared<BuildViewsOptions>();
+            auto query = std::make_shared<FetchOptions>();
+            auto select = std::make_shared<SelectModelsOptions>();
+            auto morph = std::make_shared<MorphModelsOptions>();
+            auto work = std::make_shared<std::filesystem::path>();
+            app.add_option("--models", o->models, "manifest.json (fetch-models or morph-models) or its folder");
+            app.add_option("--query", query->query, "instead of --models: fetch, select and morph models for this name first");
+            app.add_option("--source", query->source, "with --query: a model folder or the address of a search service");
+            app.add_option("--count", query->count, "with --query: results to fetch")->capture_default_str();
+            app.add_option("--work-dir", *work, "with --query: where the fetched, selected and morphed models go (default: <out>.work)");
+            AddBuildViewsFlags(app, o.get());
+            return [o, query, select, morph, work, cl] {
+              if (!o->shard_text.empty()) {
+                o->shard = Shard::Parse(o->shard_text);
+                o->sharded = true;
+              }
+              if (!query->query.empty()) {
+                if (!o->models.empty()) throw UsageError("--models and --query: give one of them");
+                if (query->source.empty()) throw UsageError("--query needs --source");
+                const std::filesystem::path dir = work->empty() ? std::filesystem::path(o->out.string() + ".work") : *work;
+                query->out = dir / "fetched";
+                const auto f = FetchModels(*query, cl);
+                std::cout << "fetched: " << f.fetched << " of " << f.results << "\n";
+                if (f.fetched == 0) throw Error(ExitCode::kNothingFound, "--query '" + query->query + "': nothing fetched");
+                select->models = query->out;
+                select->out = dir / "selection.json";
+                const auto s = SelectModels(*select, cl);
+                std::cout << "inliers: " << s.inliers << " of " << s.loaded << "\n";
+                morph->selection = select->out;
+                morph->out = dir / "morphed";
+                const auto m = MorphModels(*morph, cl);
+                std::cout << "morphs: " << m.morphs << "\n";
+                o->models = m.manifest;
+              }
+              if (o->models.empty()) throw UsageError("give --models (a manifest) or --query with --source");
+              return ReportBuild(*o, BuildViews(*o, cl));
+            };
+          }};
+}
+
+Command MergePacksCommand(const std::string&) {
+  return {"merge-packs", "join the finished units of sharded build-views runs into one view pack",
+          [](CLI::App& app) {
+            auto parts = std::make_shared<std::filesystem::path>();
+            auto out = std::make_shared<std::filesystem::path>();
+            app.add_option("--parts-dir", *parts, "the shards' parts folder (<out>.parts by default)");
+            app.add_option("--out", *out, "view pack to write (.h5)")->required();
+            return [parts, out] {
+              const std::filesystem::path dir = parts->empty() ? std::filesystem::path(out->string() + ".parts") : *parts;
+              const auto s = MergePacks(dir, *out);
+              std::cout << "pack: " << out->string() << "\nmodels: " << s.models << ", units: " << s.units << ", views: " << s.views
+                        << ", features: " << s.features << "\n";
+              return 0;
+            };
+          }};
+}
+
+Command PackInfoCommand(const std::string&) {
+  return {"pack-info", "print what a view pack holds",
+          [](CLI::App& app) {
+            auto pack = std::make_shared<std::filesystem::path>();
+            app.add_option("pack", *pack, "view pack (.h5)")->required();
+            return [pack] {
+              std::cout << DescribeViewPack(*pack);
+              return 0;
+            };
+          }};
+}
+
+Command VerifyCommand(const std::string&) {
+  return {"verify", "check a view pack end to end (format, checksums, poses, hierarchy, features)",
+          [](CLI::App& app) {
+            auto pack = std::make_shared<std::filesystem::path>();
+            app.add_option("pack", *pack, "view pack (.h5)")->required();
+            return [pack] {
+              std::cout << VerifyViewPack(*pack);
               return 0;
             };
           }};
@@ -229,7 +343,8 @@ Command MeshInfoCommand(const std::string&) {
 
 std::vector<Command> OfflineCommands(const std::string& cl) {
   return {MakeDatabaseCommand(cl), FetchModelsCommand(cl), SelectModelsCommand(cl), AlignModelsCommand(cl),
-          MorphModelsCommand(cl), BenchSelectionCommand(cl), ServeModelsCommand(cl), MeshInfoCommand(cl)};
+          MorphModelsCommand(cl), BuildViewsCommand(cl), MergePacksCommand(cl), PackInfoCommand(cl),
+          VerifyCommand(cl), BenchSelectionCommand(cl), ServeModelsCommand(cl), MeshInfoCommand(cl)};
 }
 
 }  // namespace protofind

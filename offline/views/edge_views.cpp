@@ -2,6 +2,7 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -168,7 +169,8 @@ bool EdgeViewRenderer::Visible(const Eigen::Vector3d& point, const Eigen::Vector
   return ray.tfar >= 0.f;
 }
 
-std::vector<EdgeFeature> EdgeViewRenderer::Render(const Eigen::Isometry3d& camera_from_object, const CameraIntrinsics& k) const {
+std::vector<EdgeFeature> EdgeViewRenderer::Render(const Eigen::Isometry3d& camera_from_object, const CameraIntrinsics& k,
+                                                  std::vector<EdgeFeature>* hidden) const {
   const Impl& m = *impl_;
   const Eigen::Isometry3d object_from_camera = camera_from_object.inverse();
   const Eigen::Vector3d eye = object_from_camera.translation();
@@ -208,22 +210,53 @@ std::vector<EdgeFeature> EdgeViewRenderer::Render(const Eigen::Isometry3d& camer
       out.push_back({px.cast<float>(), float(direction), p.cast<float>(), silhouette});
     }
   }
-  // Hidden-part removal: keep the candidates the eye sees, in their order.
-  std::vector<char> visible(out.size(), 1);
-  if (!m.options.ray_packets) {
-    for (std::size_t i = 0; i < out.size(); ++i) visible[i] = Visible(out[i].point_m.cast<double>(), eye);
-  } else {
+  // Hidden-part removal: keep the candidates the eye sees, in their order. With one_per_pixel,
+  // each pixel keeps its first visible candidate: candidates are tested a round at a time (the
+  // next untested one of every pixel still open), so that a pixel stops costing rays as soon as
+  // it has its feature.
+  std::vector<std::size_t> to_test;
+  std::vector<char> visible(out.size(), 0);
+  std::vector<std::size_t> order;       // candidates grouped by pixel, in their order inside a group
+  std::vector<std::size_t> group_end;   // per group, one past its last entry in `order`
+  std::vector<std::size_t> cursor;      // per open group, the next entry of `order` to test
+  if (m.options.one_per_pixel) {
+    order.resize(out.size());
+    std::vector<std::uint64_t> key(out.size());
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      order[i] = i;
+      key[i] = std::uint64_t(int(out[i].pixel.y())) * std::uint64_t(k.width) + std::uint64_t(int(out[i].pixel.x()));
+    }
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key[a] < key[b]; });
+    for (std::size_t i = 0; i < order.size(); ++i) {
+      if (i + 1 == order.size() || key[order[i + 1]] != key[order[i]]) group_end.push_back(i + 1);
+    }
+    std::size_t start = 0;
+    for (std::size_t g = 0; g < group_end.size(); ++g) {
+      cursor.push_back(start);
+      start = group_end[g];
+    }
+  }
+  std::vector<std::size_t> open(cursor.size());
+  for (std::size_t g = 0; g < open.size(); ++g) open[g] = g;
+  auto test = [&](const std::vector<std::size_t>& which) {
+    if (!m.options.ray_packets) {
+      for (std::size_t i : which) visible[i] = Visible(out[i].point_m.cast<double>(), eye);
+      return;
+    }
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
-    for (std::size_t base = 0; base < out.size(); base += 16) {
+    for (std::size_t base = 0; base < which.size(); base += 16) {
       alignas(64) RTCRay16 rays;
       alignas(64) int valid[16];
       for (int j = 0; j < 16; ++j) {
-        const std::size_t i = base + std::size_t(j);
         valid[j] = 0;
-        if (i >= out.size()) continue;
+        if (base + std::size_t(j) >= which.size()) continue;
+        const std::size_t i = which[base + std::size_t(j)];
         const ShadowRay s = MakeRay(out[i].point_m.cast<double>(), eye, m.slack_m);
-        if (!(s.tfar > 0)) continue;  // at the eye: seen
+        if (!(s.tfar > 0)) {  // at the eye: seen
+          visible[i] = 1;
+          continue;
+        }
         valid[j] = -1;
         rays.org_x[j] = s.org[0];
         rays.org_y[j] = s.org[1];
@@ -240,15 +273,70 @@ std::vector<EdgeFeature> EdgeViewRenderer::Render(const Eigen::Isometry3d& camer
       }
       rtcOccluded16(valid, m.scene, &ctx, &rays);
       for (int j = 0; j < 16; ++j) {
-        if (valid[j]) visible[base + std::size_t(j)] = rays.tfar[j] >= 0.f;
+        if (valid[j]) visible[which[base + std::size_t(j)]] = rays.tfar[j] >= 0.f;
       }
+    }
+  };
+  std::vector<char> tested(out.size(), 0);
+  if (!m.options.one_per_pixel) {
+    to_test.resize(out.size());
+    for (std::size_t i = 0; i < out.size(); ++i) to_test[i] = i;
+    test(to_test);
+    std::fill(tested.begin(), tested.end(), 1);
+  } else {
+    while (!open.empty()) {
+      to_test.clear();
+      for (std::size_t g : open) to_test.push_back(order[cursor[g]]);
+      test(to_test);
+      std::size_t still = 0;
+      for (std::size_t g : open) {
+        tested[order[cursor[g]]] = 1;
+        if (visible[order[cursor[g]]]) continue;  // this pixel has its feature
+        if (++cursor[g] < group_end[g]) open[still++] = g;
+      }
+      open.resize(still);
     }
   }
   std::size_t kept = 0;
   for (std::size_t i = 0; i < out.size(); ++i) {
-    if (visible[i]) out[kept++] = out[i];
+    if (!tested[i]) continue;
+    if (visible[i]) {
+      out[kept++] = out[i];
+    } else if (hidden) {
+      hidden->push_back(out[i]);
+    }
   }
   out.resize(kept);
+  return out;
+}
+
+std::vector<float> EdgeViewRenderer::Shade(const Eigen::Isometry3d& camera_from_object, const CameraIntrinsics& k) const {
+  k.Check("shade camera");
+  const Eigen::Isometry3d object_from_camera = camera_from_object.inverse();
+  const Eigen::Vector3d eye = object_from_camera.translation();
+  std::vector<float> out(std::size_t(k.width) * std::size_t(k.height), -1.f);
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  for (int y = 0; y < k.height; ++y) {
+    for (int x = 0; x < k.width; ++x) {
+      const Eigen::Vector3d dir = (object_from_camera.linear() * Eigen::Vector3d((x - k.cx) / k.fx, (y - k.cy) / k.fy, 1.0)).normalized();
+      RTCRayHit rh{};
+      rh.ray.org_x = float(eye.x());
+      rh.ray.org_y = float(eye.y());
+      rh.ray.org_z = float(eye.z());
+      rh.ray.dir_x = float(dir.x());
+      rh.ray.dir_y = float(dir.y());
+      rh.ray.dir_z = float(dir.z());
+      rh.ray.tnear = 0.f;
+      rh.ray.tfar = std::numeric_limits<float>::infinity();
+      rh.ray.mask = 0xFFFFFFFFu;
+      rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+      rtcIntersect1(impl_->scene, &ctx, &rh);
+      if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
+      const Eigen::Vector3d n(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+      out[std::size_t(y) * std::size_t(k.width) + std::size_t(x)] = float(std::abs(n.normalized().dot(dir)));
+    }
+  }
   return out;
 }
 

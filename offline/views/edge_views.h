@@ -20,6 +20,8 @@ struct EdgeViewOptions {
   double crease_deg = 30.0;     // faces meeting at this angle or more make an edge, [0, 180]
   double sample_step_px = 1.0;  // spacing of samples along a projected edge, pixels
   bool ray_packets = true;      // cast visibility rays 16 at a time (same answers, faster)
+  bool one_per_pixel = true;    // keep each pixel's first visible sample only (dense meshes give
+                                // many samples per pixel, most of all on coarse levels)
   void Check() const;
 };
 
@@ -39,8 +41,14 @@ class EdgeViewRenderer {
   EdgeViewRenderer(const EdgeViewRenderer&) = delete;
   EdgeViewRenderer& operator=(const EdgeViewRenderer&) = delete;
 
-  // Visible edge samples for one view. Thread-safe: views may render in parallel.
-  std::vector<EdgeFeature> Render(const Eigen::Isometry3d& camera_from_object, const CameraIntrinsics& camera) const;
+  // Visible edge samples for one view; `hidden`, when given, receives the candidates that ray
+  // casting removed. Thread-safe: views may render in parallel.
+  std::vector<EdgeFeature> Render(const Eigen::Isometry3d& camera_from_object, const CameraIntrinsics& camera,
+                                  std::vector<EdgeFeature>* hidden = nullptr) const;
+
+  // A shaded picture of the model for the same camera (row-major, width x height): |cos| of the
+  // angle between the ray and the surface met, -1 where no surface is met. For debug pictures.
+  std::vector<float> Shade(const Eigen::Isometry3d& camera_from_object, const CameraIntrinsics& camera) const;
 
   // Whether the point (object frame) is seen from the camera centre, nothing else in between.
   bool Visible(const Eigen::Vector3d& point, const Eigen::Vector3d& camera_centre) const;

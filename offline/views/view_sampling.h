@@ -2,7 +2,9 @@
 // Where the views of a pack are taken from (Ulrich et al. PAMI 2012, section 3): camera
 // positions over the pose range, so dense that neighbouring views differ by about `pixel_step`
 // pixels at the pyramid level they serve; each coarser level halves the density, and every view
-// knows its parent on the next coarser level (the view hierarchy).
+// knows its parent on the next coarser level (the view hierarchy). Distances are sampled in
+// shells; a far shell needs fewer viewpoints than a near one, since the same rotation moves the
+// model's image less there.
 //
 // Camera roll is left to the 2D search: views are built with roll 0 and the matcher searches the
 // in-plane rotation over [roll_min, roll_max], since an in-plane rotation changes no edge but its
@@ -31,8 +33,8 @@ struct ViewPose {
 
 struct ViewLevel {
   int level = 0;
-  double angle_step_rad = 0;     // between neighbouring viewpoints
-  double distance_ratio = 1;     // between neighbouring distances
+  double angle_step_rad = 0;     // between neighbouring viewpoints at the nearest distance
+  double distance_ratio = 1;     // between the two nearest distances
   std::vector<ViewPose> views;
   std::vector<int> parent;       // index into the next coarser level; -1 on the coarsest
 };
@@ -41,5 +43,7 @@ struct ViewLevel {
 // for bad options or a radius <= 0. The result holds levels finest_level .. levels - 1, finest
 // first.
 std::vector<ViewLevel> SampleViews(const PoseRange& range, double object_radius_m, const ViewSamplingOptions& options = {});
+// The number of views SampleViews makes on `level`, without making them.
+std::size_t CountViews(const PoseRange& range, double object_radius_m, const ViewSamplingOptions& options, int level);
 
 }  // namespace protofind

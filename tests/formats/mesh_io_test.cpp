@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <limits>
 
@@ -136,6 +137,58 @@ TEST(MeshIo, BadFilesGiveClearErrors) {
   bytes.resize(bytes.size() - 60);
   WriteFileAtomic(dir / "cut.stl", bytes);
   ExpectInputError(dir / "cut.stl", {}, "cut.stl");
+}
+
+TEST(MeshIo, PlyEncodingsAndPolygonsReadTheSame) {
+  testing::TempDir dir;
+  // A unit square as one quad plus a skipped extra property and element, in three encodings.
+  const std::string header_tail =
+      "element vertex 4\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\n"
+      "element face 1\nproperty list uchar int vertex_indices\nelement extra 1\nproperty list uchar uchar junk\nend_header\n";
+  WriteFileAtomic(dir / "ascii.ply", "ply\nformat ascii 1.0\n" + header_tail + "0 0 0 9\n1 0 0 9\n1 1 0 9\n0 1 0 9\n4 0 1 2 3\n2 7 7\n");
+  auto binary = [&](bool big) {
+    std::string b = "ply\nformat " + std::string(big ? "binary_big_endian" : "binary_little_endian") + " 1.0\n" + header_tail;
+    auto put = [&](const void* p, std::size_t n) {
+      std::string raw(static_cast<const char*>(p), n);
+      if (big) std::reverse(raw.begin(), raw.end());
+      b += raw;
+    };
+    const float xyz[4][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+    for (const auto& v : xyz) {
+      for (float c : v) put(&c, 4);
+      b += char(9);
+    }
+    b += char(4);
+    for (std::int32_t i : {0, 1, 2, 3}) put(&i, 4);
+    b += std::string("\x02\x07\x07", 3);
+    return b;
+  };
+  WriteFileAtomic(dir / "little.ply", binary(false));
+  WriteFileAtomic(dir / "big.ply", binary(true));
+  for (const char* f : {"ascii.ply", "little.ply", "big.ply"}) {
+    const auto m = LoadMesh(dir / f).mesh;
+    ASSERT_EQ(m.vertices.size(), 4u) << f;
+    ASSERT_EQ(m.faces.size(), 2u) << f << ": the quad is two triangles";
+    EXPECT_NEAR(m.vertices[2].x(), 1.0, 1e-12) << f;
+    EXPECT_NEAR(m.vertices[2].y(), 1.0, 1e-12) << f;
+  }
+  // Damaged: counts beyond the file, indices out of range, cut bodies.
+  WriteFileAtomic(dir / "huge.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty float y\n"
+                                    "property float z\nend_header\n\x01\x02");
+  WriteFileAtomic(dir / "index.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                                     "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n");
+  std::string cut = binary(false);
+  cut.resize(cut.size() - 12);
+  WriteFileAtomic(dir / "cut.ply", cut);
+  for (const char* f : {"huge.ply", "index.ply", "cut.ply"}) {
+    try {
+      LoadMesh(dir / f);
+      ADD_FAILURE() << f << " loaded";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ExitCode::kBadInput) << f;
+      EXPECT_NE(std::string(e.what()).find(f), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(MeshIo, LimitsAreEnforced) {

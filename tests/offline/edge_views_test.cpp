@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
 
 #include "common/error.h"
@@ -108,6 +109,33 @@ TEST(EdgeViews, RayPacketsGiveTheSameFeatures) {
       ASSERT_EQ(fa[i].pixel, fb[i].pixel) << i;
       ASSERT_EQ(fa[i].point_m, fb[i].point_m) << i;
     }
+  }
+}
+
+TEST(EdgeViews, OnePerPixelKeepsEachPixelsFirstVisibleSample) {
+  // A dense sphere behind a box: many samples per pixel on the coarse camera, some hidden.
+  Mesh mesh = shapes::Ellipsoid({0, 0, 0.05}, 0.05, 0.05, 0.05, 64, 32);
+  shapes::Add(&mesh, shapes::Box({0.04, 0.0, 0.02}, {0.02, 0.06, 0.04}));
+  EdgeViewOptions all;
+  all.one_per_pixel = false;
+  const EdgeViewRenderer dense(mesh, all), sparse(mesh);
+  const CameraIntrinsics coarse{125, 125, 79.5, 59.5, 160, 120};
+  for (const ViewPose& v : {ViewPose{0.0, 0.3, 0.4}, ViewPose{2.0, -0.2, 0.3}}) {
+    const auto every = dense.Render(v.camera_from_object(), coarse);
+    std::vector<EdgeFeature> hidden;
+    const auto kept = sparse.Render(v.camera_from_object(), coarse, &hidden);
+    std::map<std::pair<int, int>, std::size_t> first;  // pixel -> first visible sample of `every`
+    for (std::size_t i = 0; i < every.size(); ++i) first.try_emplace({int(every[i].pixel.x()), int(every[i].pixel.y())}, i);
+    ASSERT_EQ(kept.size(), first.size());
+    ASSERT_LT(kept.size(), every.size()) << "the dense sphere has pixels with several samples";
+    std::vector<std::size_t> expected;
+    for (const auto& [pixel, i] : first) expected.push_back(i);
+    std::sort(expected.begin(), expected.end());
+    for (std::size_t j = 0; j < kept.size(); ++j) {
+      ASSERT_EQ(kept[j].pixel, every[expected[j]].pixel) << j;
+      ASSERT_EQ(kept[j].point_m, every[expected[j]].point_m) << j;
+    }
+    EXPECT_GT(hidden.size(), 0u);
   }
 }
 

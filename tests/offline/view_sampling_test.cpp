@@ -87,6 +87,40 @@ TEST(ViewSampling, NeighbouringViewsDifferByAboutAPixel) {
   for (int p : levels.back().parent) EXPECT_EQ(p, -1);
 }
 
+TEST(ViewSampling, ParentIsTheNearestCoarserViewAndCountsAgree) {
+  PoseRange r = Range();
+  r.longitude_min_rad = -M_PI;
+  r.longitude_max_rad = M_PI;  // the seam at +-180 degrees must find parents across it
+  r.latitude_min_rad = -0.2;
+  r.latitude_max_rad = M_PI / 2;
+  r.distance_min_m = 0.5;
+  r.distance_max_m = 1.0;
+  const ViewSamplingOptions options{2.0, 3};
+  const auto levels = SampleViews(r, 0.06, options);
+  for (int l = 0; l < 3; ++l) EXPECT_EQ(CountViews(r, 0.06, options, l), levels[std::size_t(l)].views.size());
+  auto dir = [](const ViewPose& v) {
+    return Eigen::Vector3d(std::cos(v.latitude_rad) * std::cos(v.longitude_rad), std::cos(v.latitude_rad) * std::sin(v.longitude_rad),
+                           std::sin(v.latitude_rad));
+  };
+  for (std::size_t l = 0; l + 1 < levels.size(); ++l) {
+    const auto& fine = levels[l].views;
+    const auto& coarse = levels[l + 1].views;
+    for (std::size_t i = 0; i < fine.size(); i += 7) {
+      // Brute force: the nearest distance shell, then the smallest angle in it.
+      double best_ratio = 1e9;
+      for (const auto& c : coarse) best_ratio = std::min(best_ratio, std::abs(std::log(fine[i].distance_m / c.distance_m)));
+      double best_angle = 1e9;
+      for (const auto& c : coarse) {
+        if (std::abs(std::abs(std::log(fine[i].distance_m / c.distance_m)) - best_ratio) > 1e-12) continue;
+        best_angle = std::min(best_angle, std::acos(std::clamp(dir(fine[i]).dot(dir(c)), -1.0, 1.0)));
+      }
+      const auto& p = coarse[std::size_t(levels[l].parent[i])];
+      EXPECT_NEAR(std::acos(std::clamp(dir(fine[i]).dot(dir(p)), -1.0, 1.0)), best_angle, 1e-9) << "level " << l << " view " << i;
+      EXPECT_NEAR(std::abs(std::log(fine[i].distance_m / p.distance_m)), best_ratio, 1e-12);
+    }
+  }
+}
+
 TEST(ViewSampling, FinestLevelSkipsTheLargestLevels) {
   const auto all = SampleViews(Range(), 0.06, {1.0, 3, 0});
   const auto coarse = SampleViews(Range(), 0.06, {1.0, 3, 1});
