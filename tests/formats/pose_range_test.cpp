@@ -69,5 +69,46 @@ TEST(PoseRangeIo, ErrorsNameTheField) {
   ExpectError("- 1\n- 2\n", "expected a pose range");
 }
 
+const char* kWorld = R"(camera: {fx: 500, fy: 500, cx: 319.5, cy: 239.5, width: 640, height: 480}
+camera_position_m: [0, 0, 0.6]
+camera_look_at_m: [0.8, 0, 0]
+places:
+  - {name: table, min_m: [0.8, 0, 0], max_m: [0.8, 0, 0]}
+)";
+
+TEST(PoseRangeIo, WorldFormDerivesTheRangeThePlacesAllow) {
+  testing::TempDir dir;
+  // One point straight ahead: latitude atan(0.6 / 0.8), distance 1 m widened by 20%, no roll.
+  WriteFileAtomic(dir / "point.yaml", kWorld);
+  const PoseRange p = ReadPoseRange(dir / "point.yaml");
+  EXPECT_NEAR(p.latitude_min_rad, std::atan2(0.6, 0.8), 1e-9);
+  EXPECT_NEAR(p.latitude_max_rad, std::atan2(0.6, 0.8), 1e-9);
+  EXPECT_NEAR(p.distance_min_m, 1.0 / 1.2, 1e-9);
+  EXPECT_NEAR(p.distance_max_m, 1.2, 1e-9);
+  EXPECT_NEAR(p.roll_min_rad, 0.0, 1e-9);
+  EXPECT_NEAR(p.roll_max_rad, 0.0, 1e-9);
+  EXPECT_NEAR(p.longitude_max_rad - p.longitude_min_rad, 2 * M_PI, 1e-12);
+  EXPECT_EQ(p.camera.width, 640);
+  // A table top seen from above: nearer and farther places, roll off the image's middle line,
+  // tilt uncertainty on top; a shelf far out of the picture adds nothing.
+  WriteFileAtomic(dir / "table.yaml", Replace(kWorld, "max_m: [0.8, 0, 0]}", "max_m: [1.0, 0.3, 0]}") +
+                                          "  - {name: shelf, min_m: [-3, 0, 1], max_m: [-2, 1, 1]}\ntilt_uncertainty_deg: 2\n");
+  EXPECT_THROW(ReadPoseRange(dir / "table.yaml"), Error) << "the shelf is behind the camera";
+  WriteFileAtomic(dir / "table.yaml", Replace(kWorld, "max_m: [0.8, 0, 0]}", "max_m: [1.0, 0.3, 0]}") + "tilt_uncertainty_deg: 2\n");
+  const PoseRange t = ReadPoseRange(dir / "table.yaml");
+  const double tilt = 2 * M_PI / 180;
+  EXPECT_NEAR(t.latitude_max_rad, std::atan2(0.6, 0.8) + tilt, 1e-9);
+  EXPECT_NEAR(t.latitude_min_rad, std::atan2(0.6, std::hypot(1.0, 0.3)) - tilt, 1e-9);
+  EXPECT_NEAR(t.distance_max_m, std::sqrt(1.0 + 0.09 + 0.36) * 1.2, 1e-9);
+  EXPECT_NEAR(t.roll_max_rad, tilt, 1e-9) << "points on the middle line have no roll";
+  // Points to the left (+y) are seen with their top leaning left: negative roll.
+  EXPECT_LT(t.roll_min_rad, -tilt - 0.1) << "points off to the side are seen rolled";
+  // Errors name the field.
+  ExpectError(Replace(kWorld, "camera_look_at_m: [0.8, 0, 0]", "camera_look_at_m: [0.8, 0]"), "camera_look_at_m");
+  ExpectError(Replace(kWorld, "name: table,", "name: table, colour: red,"), "places[0].colour");
+  ExpectError(std::string(kWorld) + "tilt_uncertainty_deg: 90\n", "tilt_uncertainty_deg");
+  ExpectError(Replace(kWorld, "[0.8, 0, 0], max_m: [0.8, 0, 0]", "[-0.8, 0, 0], max_m: [-0.8, 0, 0]"), "place 'table'");
+}
+
 }  // namespace
 }  // namespace protofind
