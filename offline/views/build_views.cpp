@@ -115,8 +115,8 @@ constexpr char kUnitMagic[8] = {'P', 'F', 'U', 'N', 'I', 'T', '0', '1'};
 
 // What the build is made of; every unit records its id so that a parts folder of other inputs is
 // never mixed in.
-std::string InputsId(const BuildViewsOptions& o, const fs::path& manifest, const std::string& pose_range_sha) {
-  return Sha256Hex(o.ContentJson() + "\n" + Sha256File(manifest) + "\n" + pose_range_sha + "\n" + kVersion);
+std::string InputsId(const BuildViewsOptions& o, const std::string& manifest_sha, const std::string& pose_range_sha) {
+  return Sha256Hex(o.ContentJson() + "\n" + manifest_sha + "\n" + pose_range_sha + "\n" + kVersion);
 }
 
 struct PlanModel {
@@ -137,7 +137,7 @@ struct Unit {
 };
 
 struct Plan {
-  std::string inputs_id;
+  std::string inputs_id, manifest_sha256, pose_range_sha256;
   PoseRange range;
   std::vector<PlanModel> models;
   std::vector<Unit> units;
@@ -192,6 +192,8 @@ nlohmann::json PlanToJson(const Plan& p, const BuildViewsOptions& o, const std::
           {"pose_range", RangeToPlanJson(p.range)},
           {"pose_range_file_form", p.range.ToJson()},
           {"manifest", fs::absolute(o.models).lexically_normal().string()},
+          {"manifest_sha256", p.manifest_sha256},
+          {"pose_range_sha256", p.pose_range_sha256},
           {"units", p.units.size()},
           {"left_out", p.left_out},
           {"models", models}};
@@ -393,8 +395,10 @@ ViewPack AssemblePack(const Plan& plan, const nlohmann::json& plan_json, const B
   pack.tool_version = kVersion;
   pack.pose_range_json = plan.range.ToJson().dump();
   nlohmann::json options = plan_json.at("build_options");
-  options["command_line"] = plan_json.at("command_line");
+  // Not the command line: --threads and the like must not change the pack's bytes.
   options["manifest"] = plan_json.at("manifest");
+  options["manifest_sha256"] = plan_json.at("manifest_sha256");
+  options["pose_range_sha256"] = plan_json.at("pose_range_sha256");
   options["inputs_id"] = plan.inputs_id;
   pack.build_options_json = options.dump();
   std::size_t next_unit = 0;
@@ -505,7 +509,9 @@ BuildViewsSummary BuildViews(const BuildViewsOptions& options, const std::string
   const nlohmann::json manifest = ReadModelManifest(manifest_path);
   Plan plan;
   plan.range = ReadPoseRange(options.pose_range);
-  plan.inputs_id = InputsId(options, manifest_path, Sha256File(options.pose_range));
+  plan.manifest_sha256 = Sha256File(manifest_path);
+  plan.pose_range_sha256 = Sha256File(options.pose_range);
+  plan.inputs_id = InputsId(options, plan.manifest_sha256, plan.pose_range_sha256);
   const fs::path parts = options.PartsDir();
   const fs::path plan_path = parts / "plan.json";
   if (fs::exists(plan_path)) {

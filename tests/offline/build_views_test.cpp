@@ -1,0 +1,212 @@
+#include "offline/views/build_views.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <fstream>
+#include <thread>
+
+#include "common/error.h"
+#include "common/files.h"
+#include "common/random.h"
+#include "formats/mesh_io.h"
+#include "formats/view_pack.h"
+#include "offline/database/kitchen.h"
+#include "test_util.h"
+
+namespace protofind {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Two generated kitchen models (a mug and a pot, 12 cm and 20 cm) in a manifest, plus one in
+// millimetres read as metres, which build-views must leave out.
+fs::path WriteModels(const fs::path& dir) {
+  EnsureDirectory(dir / "models");
+  Rng rng(7);
+  WriteMesh(dir / "models/mug.ply", kitchen::Build("mug", rng, 1));
+  WriteMesh(dir / "models/pot.obj", kitchen::Build("cooking pot", rng, 1));
+  MeshWriteOptions mm;
+  mm.metres_per_unit = 0.001;
+  WriteMesh(dir / "models/big.obj", kitchen::Build("mug", rng, 1), mm);
+  const nlohmann::json manifest = {
+      {"format", "protofind-models"},
+      {"format_version", 1},
+      {"label", "mug"},
+      {"models",
+       {{{"uid", "a"}, {"name", "mug a"}, {"file", "models/mug.ply"}, {"units", "m"}, {"up_axis", "+z"}, {"licence", "CC0"}},
+        {{"uid", "b"}, {"name", "pot b"}, {"file", "models/pot.obj"}, {"units", "m"}, {"up_axis", "+z"}, {"licence", "CC0"}},
+        {{"uid", "c"}, {"name", "mug in mm"}, {"file", "models/big.obj"}, {"units", "m"}, {"up_axis", "+z"}}}}};
+  WriteFileAtomic(dir / "manifest.json", manifest.dump(1));
+  return dir / "manifest.json";
+}
+
+const char* kRange = R"(longitude_min_deg: -40
+longitude_max_deg: 40
+latitude_min_deg: 20
+latitude_max_deg: 45
+roll_min_deg: -10
+roll_max_deg: 10
+distance_min_m: 0.6
+distance_max_m: 0.75
+camera: {fx: 500, fy: 500, cx: 319.5, cy: 239.5, width: 640, height: 480}
+)";
+
+struct Fixture {
+  testing::TempDir dir;
+  BuildViewsOptions options;
+  Fixture() {
+    options.models = WriteModels(dir / "in");
+    WriteFileAtomic(dir / "range.yaml", kRange);
+    options.pose_range = dir / "range.yaml";
+    options.levels = 4;
+    options.finest_level = 2;
+    options.block_views = 64;
+  }
+};
+
+TEST(BuildViews, PackIsTheSameForAnyThreadCountAndRun) {
+  Fixture f;
+  f.options.threads = 1;
+  f.options.out = f.dir / "one.h5";
+  const auto s = BuildViews(f.options, "test");
+  EXPECT_EQ(s.models, 2u);
+  EXPECT_EQ(s.left_out, 1u) << "the millimetre model is far too large for the pose range";
+  EXPECT_GT(s.units, 4u);
+  EXPECT_FALSE(fs::exists(f.options.PartsDir())) << "the parts folder goes once the pack is written";
+  f.options.threads = 2;
+  f.options.out = f.dir / "two.h5";
+  BuildViews(f.options, "test");
+  f.options.out = f.dir / "again.h5";
+  BuildViews(f.options, "test");
+  const std::string one = ReadFileBytes(f.dir / "one.h5");
+  EXPECT_EQ(one, ReadFileBytes(f.dir / "two.h5"));
+  EXPECT_EQ(one, ReadFileBytes(f.dir / "again.h5"));
+
+  const ViewPack pack = ReadViewPack(f.dir / "one.h5");
+  ASSERT_EQ(pack.models.size(), 2u);
+  EXPECT_EQ(pack.models[0].name, "mug a");
+  EXPECT_EQ(pack.models[0].label, "mug");
+  ASSERT_EQ(pack.models[0].levels.size(), 2u);
+  EXPECT_EQ(pack.models[0].levels[0].level, 2);
+  EXPECT_EQ(pack.models[0].levels[1].level, 3);
+  EXPECT_GT(pack.models[0].levels[0].views(), pack.models[0].levels[1].views());
+  EXPECT_GT(pack.models[0].levels[0].features.size(), 100u);
+  EXPECT_NE(pack.build_options_json.find("\"crease_deg\""), std::string::npos);
+  EXPECT_NE(VerifyViewPack(f.dir / "one.h5").find("sound"), std::string::npos);
+  EXPECT_NE(DescribeViewPack(f.dir / "one.h5").find("level 3:"), std::string::npos);
+}
+
+TEST(BuildViews, ShardsMergeToTheBytesOfOneBuild) {
+  Fixture f;
+  f.options.out = f.dir / "single.h5";
+  BuildViews(f.options, "test");
+  f.options.out = f.dir / "merged.h5";
+  f.options.sharded = true;
+  std::size_t units = 0;
+  for (int i : {2, 0}) {
+    f.options.shard = {i, 3};
+    units += BuildViews(f.options, "test").units;
+  }
+  EXPECT_FALSE(fs::exists(f.dir / "merged.h5")) << "a shard writes no pack";
+  try {
+    MergePacks(f.options.PartsDir(), f.dir / "merged.h5");
+    ADD_FAILURE() << "merged with a shard missing";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kBadInput);
+    EXPECT_NE(std::string(e.what()).find("not finished"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(f.dir / "merged.h5"));
+  f.options.shard = {1, 3};
+  units += BuildViews(f.options, "test").units;
+  const auto s = MergePacks(f.options.PartsDir(), f.dir / "merged.h5");
+  EXPECT_EQ(s.units, units) << "the shards split the units without overlap";
+  EXPECT_EQ(ReadFileBytes(f.dir / "single.h5"), ReadFileBytes(f.dir / "merged.h5"));
+
+  // A parts folder of other options is refused, not mixed in.
+  f.options.edges.crease_deg = 45;
+  EXPECT_THROW(BuildViews(f.options, "test"), Error);
+}
+
+TEST(BuildViews, StoppedBuildResumesWithoutLosingWork) {
+  Fixture f;
+  f.options.out = f.dir / "reference.h5";
+  f.options.block_views = 16;
+  BuildViews(f.options, "test");
+  f.options.out = f.dir / "resumed.h5";
+  f.options.threads = 1;
+  // Stop the build once a few units are finished, as SIGTERM would.
+  std::atomic<bool> done{false};
+  std::thread stopper([&] {
+    while (!done) {
+      std::error_code ec;
+      std::size_t n = 0;
+      for (auto it = fs::directory_iterator(f.options.PartsDir() / "units", ec); !ec && it != fs::directory_iterator(); ++it) n++;
+      if (n >= 3) {
+        BuildStopRequested().store(true);
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+  });
+  BuildViewsSummary first;
+  bool stopped = false;
+  try {
+    first = BuildViews(f.options, "test");
+  } catch (const Error& e) {
+    stopped = e.code() == ExitCode::kInterrupted;
+  }
+  done = true;
+  stopper.join();
+  ASSERT_TRUE(stopped) << "the build ran to its end before it could be stopped";
+  EXPECT_FALSE(fs::exists(f.dir / "resumed.h5"));
+  std::size_t kept = 0;
+  for (const auto& e : fs::directory_iterator(f.options.PartsDir() / "units")) kept += e.path().extension() == ".unit";
+  ASSERT_GE(kept, 3u);
+  // Damage one finished unit: it is rendered again, the others are not.
+  const fs::path damaged = fs::directory_iterator(f.options.PartsDir() / "units")->path();
+  std::string bytes = ReadFileBytes(damaged);
+  bytes[bytes.size() / 2] ^= 0x5a;
+  WriteFileAtomic(damaged, bytes);
+  const auto second = BuildViews(f.options, "test");
+  EXPECT_EQ(second.units_rendered, second.units - (kept - 1));
+  EXPECT_EQ(ReadFileBytes(f.dir / "reference.h5"), ReadFileBytes(f.dir / "resumed.h5"));
+}
+
+TEST(BuildViews, CommandLineErrorsAndSigterm) {
+  Fixture f;
+  const std::string pf = testing::Protofind();
+  const std::string in = (f.dir / "in").string(), range = f.options.pose_range.string(), out = (f.dir / "p.h5").string();
+  auto run = [&](const std::string& args) { return testing::RunCommand(pf + " --log-level warn " + args); };
+  auto r = run("build-views --models " + in + "/nothing.json --pose-range " + range + " --out " + out);
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("nothing.json"), std::string::npos) << r.output;
+  r = run("build-views --models " + in + " --pose-range " + range + " --out " + out + " --shard 3/2");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  r = run("build-views --models " + in + " --pose-range " + in + "/manifest.json --out " + out);
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  r = run("merge-packs --out " + out);
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  r = run("pack-info " + in + "/manifest.json");
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+
+  // SIGTERM (as Slurm sends at a time limit) on a build that would take long: exit code 7,
+  // no pack, the finished units kept; the same command then finishes it.
+  const std::string big = "build-views --models " + in + " --pose-range " + range + " --out " + out +
+                          " --finest-level 1 --pixel-step 1.5 --max-views-per-level 100000 --block-views 32 --threads ";
+  r = testing::RunCommand("timeout --preserve-status -s TERM 1 " + pf + " --log-level warn " + big + "1");
+  EXPECT_EQ(r.exit_code, 7) << r.output;
+  EXPECT_NE(r.output.find("resume"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+  std::size_t kept = 0;
+  for (const auto& e : fs::directory_iterator(out + ".parts/units")) kept += e.path().extension() == ".unit";
+  EXPECT_GT(kept, 0u);
+  r = run(big + "2");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  r = run("verify " + out);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+}
+
+}  // namespace
+}  // namespace protofind
