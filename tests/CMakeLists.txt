@@ -9,7 +9,8 @@ function(protofind_test name)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     PROTOFIND_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
-    PROTOFIND_BIN="$<TARGET_FILE:protofind>")
+    PROTOFIND_BIN="$<TARGET_FILE:protofind>"
+    PROTOFIND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 

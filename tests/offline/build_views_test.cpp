@@ -208,5 +208,33 @@ TEST(BuildViews, CommandLineErrorsAndSigterm) {
   EXPECT_EQ(r.exit_code, 0) << r.output;
 }
 
+TEST(BuildViews, SlurmArrayScriptsBuildTheSamePack) {
+  // The job-array task script run as four separate processes with the variables Slurm sets,
+  // then the merge script; the pack equals a single-process build.
+  Fixture f;
+  const std::string pf = testing::Protofind();
+  const std::string scripts = std::string(PROTOFIND_SOURCE_DIR) + "/scripts/slurm/";
+  const std::string common = " --models " + (f.dir / "in").string() + " --pose-range " + f.options.pose_range.string() +
+                             " --finest-level 2 --block-views 32";
+  auto r = testing::RunCommand(pf + " --log-level warn build-views" + common + " --out " + (f.dir / "single.h5").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string out = (f.dir / "array.h5").string();
+  for (int task = 0; task < 4; ++task) {
+    r = testing::RunCommand("env PROTOFIND=" + pf + " SLURM_ARRAY_TASK_ID=" + std::to_string(task) +
+                            " SLURM_ARRAY_TASK_COUNT=4 SLURM_CPUS_PER_TASK=1 bash " + scripts + "build_views_task.sh" + common + " --out " + out);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("shard: " + std::to_string(task) + "/4"), std::string::npos) << r.output;
+  }
+  EXPECT_FALSE(fs::exists(out));
+  r = testing::RunCommand("env PROTOFIND=" + pf + " bash " + scripts + "merge_views.sh --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("sound"), std::string::npos) << r.output;
+  EXPECT_EQ(ReadFileBytes(f.dir / "single.h5"), ReadFileBytes(out));
+  // Outside an array the task script refuses to run.
+  r = testing::RunCommand("env -u SLURM_ARRAY_TASK_ID PROTOFIND=" + pf + " bash " + scripts + "build_views_task.sh" + common + " --out " + out);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("SLURM_ARRAY_TASK_ID"), std::string::npos) << r.output;
+}
+
 }  // namespace
 }  // namespace protofind
