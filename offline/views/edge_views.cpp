@@ -1,8 +1,10 @@
 #include "offline/views/edge_views.h"
 
 #include <embree3/rtcore.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -24,6 +26,34 @@ struct Edge {
   bool crease = false;      // or boundary
 };
 
+// What a view needs of an edge, side by side in memory: its end points and the third vertex of
+// each face (for the silhouette test).
+struct EdgeGeometry {
+  Eigen::Vector3d a, b, o1, o2;
+  Eigen::Vector3d n1, n2;  // outward normals of the faces, where `closed`
+  bool crease;
+  bool closed;  // the edge's surface is closed and consistently oriented: back faces are hidden
+};
+
+// Vertices at exactly the same place become one, so that texture seams (split vertices) do not
+// read as boundary edges; faces that collapse are dropped.
+Mesh Weld(const Mesh& in) {
+  Mesh out;
+  std::map<std::array<double, 3>, std::uint32_t> index;
+  std::vector<std::uint32_t> remap(in.vertices.size());
+  for (std::size_t i = 0; i < in.vertices.size(); ++i) {
+    const auto& v = in.vertices[i];
+    auto [it, inserted] = index.try_emplace({v.x(), v.y(), v.z()}, std::uint32_t(out.vertices.size()));
+    if (inserted) out.vertices.push_back(v);
+    remap[i] = it->second;
+  }
+  for (const auto& f : in.faces) {
+    const std::array<std::uint32_t, 3> g = {remap[f[0]], remap[f[1]], remap[f[2]]};
+    if (g[0] != g[1] && g[1] != g[2] && g[0] != g[2]) out.faces.push_back(g);
+  }
+  return out;
+}
+
 // A point is hidden when the ray from the eye meets a surface clearly before it.
 constexpr double kRelativeSlack = 1e-4;
 
@@ -33,6 +63,7 @@ struct EdgeViewRenderer::Impl {
   Mesh mesh;
   EdgeViewOptions options;
   std::vector<Edge> edges;
+  std::vector<EdgeGeometry> geometry;  // one per edge
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
   double slack_m = 0;
@@ -54,7 +85,7 @@ EdgeViewRenderer::EdgeViewRenderer(const Mesh& mesh, const EdgeViewOptions& opti
   options.Check();
   ValidateMesh(mesh, "edge views");
   Impl& m = *impl_;
-  m.mesh = mesh;
+  m.mesh = Weld(mesh);
   m.options = options;
   m.slack_m = 1e-6 * BoundingBox(mesh).size().norm();
 
@@ -62,10 +93,11 @@ EdgeViewRenderer::EdgeViewRenderer(const Mesh& mesh, const EdgeViewOptions& opti
   // from the internet are rarely consistently oriented.
   std::map<std::pair<std::uint32_t, std::uint32_t>, std::size_t> index;
   std::vector<int> uses;
-  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
-    if (FaceArea(mesh, f) <= 0) continue;
+  const Mesh& welded = m.mesh;
+  for (std::size_t f = 0; f < welded.faces.size(); ++f) {
+    if (FaceArea(welded, f) <= 0) continue;
     for (int k = 0; k < 3; ++k) {
-      auto key = std::minmax(mesh.faces[f][std::size_t(k)], mesh.faces[f][std::size_t((k + 1) % 3)]);
+      auto key = std::minmax(welded.faces[f][std::size_t(k)], welded.faces[f][std::size_t((k + 1) % 3)]);
       auto [it, inserted] = index.try_emplace(key, m.edges.size());
       if (inserted) {
         m.edges.push_back({key.first, key.second, std::int64_t(f), -1});
@@ -96,7 +128,91 @@ EdgeViewRenderer::EdgeViewRenderer(const Mesh& mesh, const EdgeViewOptions& opti
     e.crease = unfold < cos_crease;
   }
 
-  m.device = rtcNewDevice("threads=1");
+  // Orientation: faces joined by two-face edges form components; a component whose every edge
+  // has two faces and whose faces can be wound consistently is a closed surface, oriented
+  // outward by its signed volume. The eye outside, such a surface hides its back faces.
+  const std::size_t nf = welded.faces.size();
+  std::vector<std::vector<std::size_t>> face_edges(nf);
+  for (std::size_t i = 0; i < m.edges.size(); ++i) {
+    face_edges[std::size_t(m.edges[i].f1)].push_back(i);
+    if (m.edges[i].f2 >= 0) face_edges[std::size_t(m.edges[i].f2)].push_back(i);
+  }
+  // +1 when the face runs a -> b, -1 when b -> a.
+  auto runs = [&](std::int64_t f, const Edge& e) {
+    const auto& t = welded.faces[std::size_t(f)];
+    for (int k = 0; k < 3; ++k) {
+      if (t[std::size_t(k)] == e.a && t[std::size_t((k + 1) % 3)] == e.b) return 1;
+    }
+    return -1;
+  };
+  std::vector<int> flip(nf, 0);  // +1 keep, -1 reverse, 0 not reached
+  std::vector<int> component(nf, -1);
+  std::vector<char> component_closed;
+  for (std::size_t seed = 0; seed < nf; ++seed) {
+    if (component[seed] >= 0 || face_edges[seed].empty()) continue;
+    const int c = int(component_closed.size());
+    bool closed = true;
+    std::vector<std::size_t> members = {seed}, stack = {seed};
+    component[seed] = c;
+    flip[seed] = 1;
+    while (!stack.empty()) {
+      const std::size_t f = stack.back();
+      stack.pop_back();
+      for (std::size_t ei : face_edges[f]) {
+        const Edge& e = m.edges[ei];
+        if (e.f2 < 0 || uses[ei] != 2) {
+          closed = false;
+          continue;
+        }
+        const std::size_t g = std::size_t(e.f1) == f ? std::size_t(e.f2) : std::size_t(e.f1);
+        // Consistent winding runs a shared edge in opposite directions.
+        const int want = -flip[f] * runs(std::int64_t(f), e) * runs(std::int64_t(g), e);
+        if (component[g] < 0) {
+          component[g] = c;
+          flip[g] = want;
+          members.push_back(g);
+          stack.push_back(g);
+        } else if (flip[g] != want) {
+          closed = false;  // not orientable (or two sheets share an edge)
+        }
+      }
+    }
+    if (closed) {
+      double volume = 0;
+      for (std::size_t f : members) {
+        const auto& t = welded.faces[f];
+        const Eigen::Vector3d& p0 = welded.vertices[t[0]];
+        const Eigen::Vector3d& p1 = welded.vertices[t[1]];
+        const Eigen::Vector3d& p2 = welded.vertices[t[2]];
+        volume += flip[f] * p0.dot(p1.cross(p2));
+      }
+      if (volume < 0) {
+        for (std::size_t f : members) flip[f] = -flip[f];
+      }
+      closed = volume != 0;
+    }
+    component_closed.push_back(closed);
+  }
+  auto outward = [&](std::int64_t f) {
+    const auto& t = welded.faces[std::size_t(f)];
+    const Eigen::Vector3d n = (welded.vertices[t[1]] - welded.vertices[t[0]]).cross(welded.vertices[t[2]] - welded.vertices[t[0]]);
+    return Eigen::Vector3d(flip[std::size_t(f)] * n);
+  };
+  for (const Edge& e : m.edges) {
+    const auto& v = m.mesh.vertices;
+    EdgeGeometry g{v[e.a], v[e.b], v[m.Opposite(e.f1, e)], e.f2 >= 0 ? v[m.Opposite(e.f2, e)] : v[e.a],
+                   Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), e.crease, false};
+    if (options.cull_back_faces && e.f2 >= 0 && component_closed[std::size_t(component[std::size_t(e.f1)])]) {
+      g.closed = true;
+      g.n1 = outward(e.f1);
+      g.n2 = outward(e.f2);
+    }
+    m.geometry.push_back(g);
+  }
+
+  // No "threads=" here: with TBB, Embree turns that into a process-wide tbb::global_control,
+  // which would hold every later parallel_for (all of build-views) to that many threads.
+  m.device = rtcNewDevice(nullptr);
   if (!m.device) throw Error(ExitCode::kInternal, "Embree: cannot create a device");
   m.scene = rtcNewScene(m.device);
   RTCGeometry geom = rtcNewGeometry(m.device, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -111,7 +227,9 @@ EdgeViewRenderer::EdgeViewRenderer(const Mesh& mesh, const EdgeViewOptions& opti
   rtcCommitGeometry(geom);
   rtcAttachGeometry(m.scene, geom);
   rtcReleaseGeometry(geom);
-  rtcCommitScene(m.scene);
+  // The BVH is built on one thread, so that it is the same whatever the thread count.
+  tbb::task_arena one_thread(1);
+  one_thread.execute([&] { rtcCommitScene(m.scene); });
 }
 
 EdgeViewRenderer::~EdgeViewRenderer() = default;
@@ -181,14 +299,17 @@ std::vector<EdgeFeature> EdgeViewRenderer::Render(const Eigen::Isometry3d& camer
     return true;
   };
   std::vector<EdgeFeature> out;
-  for (const Edge& e : m.edges) {
-    const Eigen::Vector3d a = m.mesh.vertices[e.a], b = m.mesh.vertices[e.b];
+  for (const EdgeGeometry& e : m.geometry) {
+    const Eigen::Vector3d& a = e.a;
+    const Eigen::Vector3d& b = e.b;
     bool silhouette = false;
+    // Both faces turned away on a closed surface: hidden, no ray needed.
+    if (e.closed && e.n1.dot(eye - a) <= 0 && e.n2.dot(eye - a) <= 0) continue;
     if (!e.crease) {
       // A contour: both faces lie on the same side of the plane through the edge and the eye.
       const Eigen::Vector3d plane = (a - eye).cross(b - eye);
-      const double s1 = plane.dot(m.mesh.vertices[m.Opposite(e.f1, e)] - eye);
-      const double s2 = plane.dot(m.mesh.vertices[m.Opposite(e.f2, e)] - eye);
+      const double s1 = plane.dot(e.o1 - eye);
+      const double s2 = plane.dot(e.o2 - eye);
       silhouette = s1 * s2 > 0;
       if (!silhouette) continue;
     }
@@ -220,20 +341,32 @@ std::vector<EdgeFeature> EdgeViewRenderer::Render(const Eigen::Isometry3d& camer
   std::vector<std::size_t> group_end;   // per group, one past its last entry in `order`
   std::vector<std::size_t> cursor;      // per open group, the next entry of `order` to test
   if (m.options.one_per_pixel) {
-    order.resize(out.size());
-    std::vector<std::uint64_t> key(out.size());
+    // Grouping by pixel in linear time: a per-thread image of list heads, of which only the
+    // touched pixels are reset afterwards.
+    thread_local std::vector<std::int32_t> head, tail;
+    const std::size_t pixels = std::size_t(k.width) * std::size_t(k.height);
+    if (head.size() < pixels) {
+      head.assign(pixels, -1);
+      tail.assign(pixels, -1);
+    }
+    std::vector<std::int32_t> next(out.size(), -1);
+    std::vector<std::size_t> touched;  // pixels in the order of their first candidate
     for (std::size_t i = 0; i < out.size(); ++i) {
-      order[i] = i;
-      key[i] = std::uint64_t(int(out[i].pixel.y())) * std::uint64_t(k.width) + std::uint64_t(int(out[i].pixel.x()));
+      const std::size_t pixel = std::size_t(int(out[i].pixel.y())) * std::size_t(k.width) + std::size_t(int(out[i].pixel.x()));
+      if (head[pixel] < 0) {
+        head[pixel] = std::int32_t(i);
+        touched.push_back(pixel);
+      } else {
+        next[std::size_t(tail[pixel])] = std::int32_t(i);
+      }
+      tail[pixel] = std::int32_t(i);
     }
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key[a] < key[b]; });
-    for (std::size_t i = 0; i < order.size(); ++i) {
-      if (i + 1 == order.size() || key[order[i + 1]] != key[order[i]]) group_end.push_back(i + 1);
-    }
-    std::size_t start = 0;
-    for (std::size_t g = 0; g < group_end.size(); ++g) {
-      cursor.push_back(start);
-      start = group_end[g];
+    order.reserve(out.size());
+    for (std::size_t pixel : touched) {
+      cursor.push_back(order.size());
+      for (std::int32_t i = head[pixel]; i >= 0; i = next[std::size_t(i)]) order.push_back(std::size_t(i));
+      group_end.push_back(order.size());
+      head[pixel] = tail[pixel] = -1;
     }
   }
   std::vector<std::size_t> open(cursor.size());

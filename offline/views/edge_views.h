@@ -20,6 +20,8 @@ struct EdgeViewOptions {
   double crease_deg = 30.0;     // faces meeting at this angle or more make an edge, [0, 180]
   double sample_step_px = 1.0;  // spacing of samples along a projected edge, pixels
   bool ray_packets = true;      // cast visibility rays 16 at a time (same answers, faster)
+  bool cull_back_faces = true;  // on closed, orientable parts, skip edges whose faces both turn away
+                                // (the same features, fewer rays)
   bool one_per_pixel = true;    // keep each pixel's first visible sample only (dense meshes give
                                 // many samples per pixel, most of all on coarse levels)
   void Check() const;

@@ -139,5 +139,37 @@ TEST(EdgeViews, OnePerPixelKeepsEachPixelsFirstVisibleSample) {
   }
 }
 
+TEST(EdgeViews, BackFaceCullingAndWeldingKeepTheFeatures) {
+  // A closed solid (a lathe with caps) and an open one (a bowl-like shell), with the closed one's
+  // vertices split along a seam as texture seams split them: welding must not turn the seam into
+  // edges, and culling must give exactly the features of plain ray casting.
+  Mesh closed = shapes::Lathe({{0, 0}, {0.04, 0}, {0.05, 0.05}, {0.03, 0.1}, {0, 0.1}}, 40);
+  Mesh split;
+  for (const auto& f : closed.faces) {
+    for (int k = 0; k < 3; ++k) {
+      split.vertices.push_back(closed.vertices[f[std::size_t(k)]]);
+    }
+    const auto n = std::uint32_t(split.vertices.size());
+    split.faces.push_back({n - 3, n - 2, n - 1});
+  }
+  Mesh open = shapes::Lathe({{0.0, 0.0}, {0.04, 0.01}, {0.06, 0.05}}, 32);
+  shapes::Add(&split, shapes::Moved(open, {0.12, 0, 0}));
+  EdgeViewOptions plain;
+  plain.cull_back_faces = false;
+  const EdgeViewRenderer culled(split), reference(split, plain), unsplit(closed);
+  EXPECT_EQ(unsplit.crease_edges(), culled.crease_edges() - EdgeViewRenderer(shapes::Moved(open, {0.12, 0, 0})).crease_edges())
+      << "the split copy has the same creases as the welded one";
+  for (const ViewPose& v : {ViewPose{0.2, 0.3, 0.5}, ViewPose{2.0, -0.4, 0.4}, ViewPose{4.0, 1.3, 0.6}, ViewPose{1.0, 0.0, 0.45}}) {
+    const auto a = culled.Render(v.camera_from_object(), kCamera);
+    const auto b = reference.Render(v.camera_from_object(), kCamera);
+    ASSERT_EQ(a.size(), b.size());
+    ASSERT_GT(a.size(), 50u);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      ASSERT_EQ(a[i].pixel, b[i].pixel) << i;
+      ASSERT_EQ(a[i].point_m, b[i].point_m) << i;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace protofind
