@@ -27,3 +27,7 @@ echo "== inlier selection on a generated database, 78 queries (bar: precision >=
 echo
 echo "== alignment and morphing (bars: recovery >= 95%, 10k x 10k in < 0.5 s on 2 cores, 2x Open3D)"
 "$build/offline/bench_align" 200
+
+echo
+echo "== edge views (bars: 500 views/s/core at 640x480; Table IV builds in < 5 s on 2 cores)"
+"$build/offline/bench_views" 2>&1 | grep -v "\[info\]"

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job on the built-in default: a generated kitchen model database, the query "mug",
 # fetch the first 12 results, select the inliers, write the contact sheet, align and morph the
-# best ranked inliers and write the side-by-side.
+# best ranked inliers and write the side-by-side, then build the view pack of inliers and morphs
+# for a table the robot looks at.
 #   scripts/demo.sh [OUTPUT_DIR] [QUERY]    (defaults: demo-output, mug)
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -39,6 +40,23 @@ PY
 "$pf" --log-level info morph-models --selection "$out/selection.json" --out "$out/morphs" --pairs "$pairs" \
   --eps 0.25 --eps 0.5 --eps 0.75 --picture "$out/morphs.png" 2>&1 | grep -E "\->|manifest|morphs:" | sed 's/^\[[^]]*\] \[info\] /  /'
 echo
+echo "== 5. edge views of the inliers and morphs over a table seen from the robot (Embree, TBB)"
+cat > "$out/table_world.yaml" <<'YAML'
+# The robot's head camera looks at a table; the mug stands somewhere on its top.
+camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5, width: 640, height: 480}
+camera_position_m: [0, 0, 1.25]
+camera_look_at_m: [0.75, 0, 0.75]
+places:
+  - {name: table, min_m: [0.55, -0.25, 0.75], max_m: [0.95, 0.25, 0.75]}
+position_uncertainty_m: 0.03
+tilt_uncertainty_deg: 3
+object_height_m: 0.1
+YAML
+"$pf" --log-level warn build-views --models "$out/morphs" --pose-range "$out/table_world.yaml" --out "$out/mug_views.h5" \
+  --debug-dir "$out/views_debug" --debug-views 2
+"$pf" pack-info "$out/mug_views.h5" | sed 's/^/  /'
+"$pf" verify "$out/mug_views.h5" | sed 's/^/  /'
+echo
 echo "== outputs"
 echo "  database:      $out/database (truth in truth.json)"
 echo "  fetched:       $out/fetched/manifest.json"
@@ -46,4 +64,6 @@ echo "  selection:     $out/selection.json"
 echo "  contact sheet: $out/contact_sheet.png"
 echo "  morphs:        $out/morphs/manifest.json (inliers and morphs, the input of build-views)"
 echo "  side-by-side:  $out/morphs.png"
-echo "  (view packs and matching come with the next stages)"
+echo "  view pack:     $out/mug_views.h5 (h5dump -H shows its layout)"
+echo "  view pictures: $out/views_debug/ (kept edge samples green, hidden ones red)"
+echo "  (matching comes with the next stage)"
