@@ -346,7 +346,9 @@ std::optional<LoadedModel> PlanModelOf(const nlohmann::json& entry, std::size_t 
   const ViewSamplingOptions s = SamplingFor(o, 0);
   int finest = o.finest_level;
   if (finest < 0) {
-    finest = o.levels;
+    // The finest level within the budget; when none is, the coarsest level alone, unless even
+    // that is far beyond it (then the model is almost surely in the wrong unit).
+    finest = o.levels - 1;
     for (int l = 0; l < o.levels; ++l) {
       if (CountViews(range, m.radius, s, l) <= o.max_views_per_level) {
         finest = l;
@@ -354,11 +356,17 @@ std::optional<LoadedModel> PlanModelOf(const nlohmann::json& entry, std::size_t 
       }
     }
   }
-  if (finest >= o.levels || CountViews(range, m.radius, s, finest) > o.max_views_per_level) {
-    const int l = std::min(finest, o.levels - 1);
-    PF_LOG_WARN("{}: left out: level {} would need {} views (--max-views-per-level {}); wrong units, or raise --levels / --pixel-step", name, l,
-                CountViews(range, m.radius, s, l), o.max_views_per_level);
+  const std::size_t views = CountViews(range, m.radius, s, finest);
+  const std::size_t limit = o.finest_level < 0 ? 10 * o.max_views_per_level : o.max_views_per_level;
+  if (views > limit) {
+    PF_LOG_WARN("{}: left out: level {} would need {} views (limit {} from --max-views-per-level); wrong units, or raise --levels / "
+                "--pixel-step",
+                name, finest, views, limit);
     return std::nullopt;
+  }
+  if (views > o.max_views_per_level) {
+    PF_LOG_WARN("{}: level {} needs {} views, over --max-views-per-level {}; building it anyway (raise --levels for fewer)", name, finest,
+                views, o.max_views_per_level);
   }
   m.finest_level = finest;
   for (int l = finest; l < o.levels; ++l) m.level_views.push_back(CountViews(range, m.radius, s, l));

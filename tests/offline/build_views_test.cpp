@@ -236,5 +236,32 @@ TEST(BuildViews, SlurmArrayScriptsBuildTheSamePack) {
   EXPECT_NE(r.output.find("SLURM_ARRAY_TASK_ID"), std::string::npos) << r.output;
 }
 
+TEST(BuildViews, QueryGoesFromANameToAPackThatH5dumpReads) {
+  testing::TempDir dir;
+  const std::string pf = testing::Protofind() + " --log-level warn ";
+  auto r = testing::RunCommand(pf + "make-database --out " + (dir / "db").string() + " --instances-per-class 4 --outliers-per-kind 1");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  WriteFileAtomic(dir / "range.yaml", kRange);
+  const std::string pack = (dir / "mug.h5").string();
+  r = testing::RunCommand(pf + "build-views --query mug --source " + (dir / "db").string() + " --count 6 --pose-range " +
+                          (dir / "range.yaml").string() + " --out " + pack + " --finest-level 3");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("inliers:"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "mug.h5.work/morphed/manifest.json"));
+  const ViewPack p = ReadViewPack(pack);
+  ASSERT_GE(p.models.size(), 2u);
+  for (const auto& m : p.models) EXPECT_EQ(m.label, "mug") << m.name;
+  // Readable by HDF5's own tools (deps.sh installs hdf5-tools).
+  r = testing::RunCommand("h5dump -p -H " + pack);
+  ASSERT_EQ(r.exit_code, 0) << "h5dump missing or failing: " << r.output;
+  EXPECT_NE(r.output.find("DATASET \"features\""), std::string::npos) << r.output.substr(0, 2000);
+  EXPECT_NE(r.output.find("COMPRESSION DEFLATE"), std::string::npos);
+  EXPECT_NE(r.output.find("CHECKSUM FLETCHER32"), std::string::npos);
+  r = testing::RunCommand("h5dump -a /format " + pack);
+  EXPECT_NE(r.output.find("protofind-viewpack"), std::string::npos) << r.output;
+  r = testing::RunCommand(pf + "build-views --query mug --pose-range " + (dir / "range.yaml").string() + " --out " + pack + "2");
+  EXPECT_EQ(r.exit_code, 2) << "--query needs --source: " << r.output;
+}
+
 }  // namespace
 }  // namespace protofind
