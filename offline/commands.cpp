@@ -85,6 +85,7 @@ Command MorphModelsCommand(const std::string& cl) {
             app.add_option("--format", o->format, "mesh format of the morphs: ply or obj")->capture_default_str()->check(CLI::IsMember({"ply", "obj"}));
             app.add_option("--picture", o->picture, "side-by-side of source, morphs and destination (PNG)");
             app.add_option("--destination-samples", o->morph.destination_samples, "samples standing in for the destination surface")->capture_default_str();
+            app.add_option("--warp-steps", o->morph.warp_steps, "steps of the non-rigid warp onto the destination")->capture_default_str()->check(CLI::Range(1, 100));
             app.add_option("--threads", o->threads, "threads (0: all cores)")->capture_default_str();
             AddAlignFlags(app, &o->align);
             return [o, cl] {

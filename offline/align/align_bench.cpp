@@ -60,7 +60,7 @@ void Recovery(const std::vector<Named>& models, int trials) {
   std::printf("  %-22s %8s %10s %12s %10s\n", "model", "success", "mean err", "rot err med", "time/trial");
   int ok_all = 0, n_all = 0;
   for (const auto& m : models) {
-    const int n = trials / int(models.size());
+    const int n = std::max(1, trials / int(models.size()));
     int ok = 0;
     double err = 0, t = 0;
     std::vector<double> rot;
@@ -154,6 +154,7 @@ void MorphQuality(const std::vector<std::pair<std::string, std::vector<Mesh>>>& 
       lo = std::min({lo, rs, rd});
       hi = std::max({hi, rs, rd});
       in_band += rs >= 0.35 && rs <= 0.65 && rd >= 0.35 && rd <= 0.65;
+      if (std::getenv("PROTOFIND_BENCH_VERBOSE")) std::printf("    %s %zu-%zu: %.0f%% / %.0f%%\n", name.c_str(), i, i + 1, 100 * rs, 100 * rd);
       ++total;
     }
     std::printf("  %-12s %zu pairs: shares %.0f%% .. %.0f%%\n", name.c_str(), meshes.size() - 1, 100 * lo, 100 * hi);
@@ -186,8 +187,11 @@ int main(int argc, char** argv) {
     if (fs::exists(data / file)) models.push_back({name, LoadMesh(data / file).mesh, symmetric});
   }
   if (models.size() == 5) std::printf("note: %s absent; generated models only\n", data.c_str());
-  Recovery(models, trials);
-  Speed(models.size() > 5 ? models[5].mesh : models[0].mesh);
+  const bool morph_only = argc > 2 && std::string(argv[2]) == "morph";
+  if (!morph_only) {
+    Recovery(models, trials);
+    Speed(models.size() > 5 ? models[5].mesh : models[0].mesh);
+  }
   std::vector<std::pair<std::string, std::vector<Mesh>>> classes;
   for (const std::string kind : {"mug", "cup", "bowl", "cooking pot", "bottle", "teapot"}) {
     std::vector<Mesh> v;

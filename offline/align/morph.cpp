@@ -8,10 +8,12 @@
 #include "common/error.h"
 #include "common/sampling.h"
 #include "offline/align/kdtree.h"
+#include "offline/align/surface_distance.h"
 
 namespace protofind {
 
 void MorphOptions::Check() const {
+  if (warp_steps < 1 || warp_steps > 100) throw UsageError("warp_steps: must be in [1, 100]");
   if (eps.empty()) throw UsageError("--eps: at least one value is needed");
   for (double e : eps) {
     if (!(e >= 0.0 && e <= 1.0)) throw UsageError("--eps: " + std::to_string(e) + " is outside [0, 1]");
@@ -71,38 +73,42 @@ std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, cons
   // random points would crumple the surface.
   const SurfaceSampler sampler(destination);
   const KdTree tree(sampler.Sample(std::max(options.destination_samples, 16 * aligned.vertices.size()), options.seed));
-  // Correspondences both ways. Each destination point is paired with its closest vertex; a
-  // vertex that is paired so goes toward the mean of its destination points, a vertex that no
-  // destination point chose goes toward its own closest destination point. One-way closest
-  // points (vertex to destination only) leave the parts of the destination that no vertex lies
-  // closest to uncovered; on in-class pairs this rule keeps the morph halfway far more often
-  // (bench_align, section 3).
-  const KdTree vertices(aligned.vertices);
   const auto& dst = tree.points();
-  std::vector<std::uint32_t> owner(dst.size());
-  tbb::parallel_for(std::size_t(0), dst.size(), [&](std::size_t i) { owner[i] = vertices.Nearest(dst[i]).index; });
-  std::vector<Eigen::Vector3d> closest(aligned.vertices.size(), Eigen::Vector3d::Zero());
-  std::vector<double> count(aligned.vertices.size(), 0.0);
-  for (std::size_t i = 0; i < dst.size(); ++i) {  // sequential: the same sums for any thread count
-    closest[owner[i]] += dst[i];
-    count[owner[i]] += 1.0;
-  }
-  tbb::parallel_for(std::size_t(0), aligned.vertices.size(), [&](std::size_t i) {
-    closest[i] = count[i] > 0 ? Eigen::Vector3d(closest[i] / count[i]) : dst[tree.Nearest(aligned.vertices[i]).index];
-  });
-  // Correspondences of neighbouring vertices scatter (ownership of random points, thin walls);
-  // a few rounds of averaging the displacement with the mesh neighbours keep the surface from
-  // crumpling while moving it as a whole.
-  if (options.smoothing_rounds > 0) {
-    std::vector<std::vector<std::uint32_t>> neighbours(aligned.vertices.size());
-    for (const auto& f : aligned.faces) {
-      for (int k = 0; k < 3; ++k) {
-        neighbours[f[std::size_t(k)]].push_back(f[std::size_t((k + 1) % 3)]);
-        neighbours[f[std::size_t(k)]].push_back(f[std::size_t((k + 2) % 3)]);
-      }
+  std::vector<std::vector<std::uint32_t>> neighbours(aligned.vertices.size());
+  for (const auto& f : aligned.faces) {
+    for (int k = 0; k < 3; ++k) {
+      neighbours[f[std::size_t(k)]].push_back(f[std::size_t((k + 1) % 3)]);
+      neighbours[f[std::size_t(k)]].push_back(f[std::size_t((k + 2) % 3)]);
     }
-    std::vector<Eigen::Vector3d> d(aligned.vertices.size()), next(aligned.vertices.size());
-    for (std::size_t i = 0; i < d.size(); ++i) d[i] = closest[i] - aligned.vertices[i];
+  }
+  // The warp of the source onto the destination, found step by step (non-rigid ICP): each step
+  // takes correspondences both ways from the current warp, smooths the displacements over the
+  // mesh and moves the warp by them. Each destination point is paired with its closest warped
+  // vertex; a vertex that is paired so goes toward the mean of its destination points, a vertex
+  // that no destination point chose goes toward its own closest destination point. One-way
+  // closest points leave the parts of the destination that no vertex lies closest to uncovered;
+  // later steps let vertices slide on into them.
+  std::vector<Eigen::Vector3d> warp = aligned.vertices;
+  std::vector<Eigen::Vector3d> target(warp.size());
+  std::vector<double> count(warp.size());
+  std::vector<std::uint32_t> owner(dst.size());
+  std::vector<Eigen::Vector3d> d(warp.size()), next(warp.size());
+  for (int step = 0; step < options.warp_steps; ++step) {
+    const KdTree vertices(warp);
+    tbb::parallel_for(std::size_t(0), dst.size(), [&](std::size_t i) { owner[i] = vertices.Nearest(dst[i]).index; });
+    std::fill(target.begin(), target.end(), Eigen::Vector3d::Zero());
+    std::fill(count.begin(), count.end(), 0.0);
+    for (std::size_t i = 0; i < dst.size(); ++i) {  // sequential: the same sums for any thread count
+      target[owner[i]] += dst[i];
+      count[owner[i]] += 1.0;
+    }
+    tbb::parallel_for(std::size_t(0), warp.size(), [&](std::size_t i) {
+      const Eigen::Vector3d t = count[i] > 0 ? Eigen::Vector3d(target[i] / count[i]) : dst[tree.Nearest(warp[i]).index];
+      d[i] = t - warp[i];
+    });
+    // Correspondences of neighbouring vertices scatter (ownership of random points, thin
+    // walls); averaging the displacement with the mesh neighbours keeps the surface from
+    // crumpling while moving it as a whole.
     for (int round = 0; round < options.smoothing_rounds; ++round) {
       tbb::parallel_for(std::size_t(0), d.size(), [&](std::size_t i) {
         if (neighbours[i].empty()) {
@@ -115,8 +121,9 @@ std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, cons
       });
       std::swap(d, next);
     }
-    for (std::size_t i = 0; i < d.size(); ++i) closest[i] = aligned.vertices[i] + d[i];
+    for (std::size_t i = 0; i < warp.size(); ++i) warp[i] += d[i];
   }
+  const std::vector<Eigen::Vector3d>& closest = warp;
   std::vector<Morph> out;
   for (double eps : options.eps) {
     Morph m;
@@ -138,10 +145,10 @@ std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, cons
 double ChamferDistance(const Mesh& a, const Mesh& b, std::size_t samples, std::uint64_t seed) {
   const SurfaceSampler sa(a), sb(b);
   const auto qa = sa.Sample(samples, seed), qb = sb.Sample(samples, seed + 1);
-  const KdTree ta(sa.Sample(8 * samples, seed + 2)), tb(sb.Sample(8 * samples, seed + 3));
+  const SurfaceDistance to_a(a), to_b(b);
   std::vector<double> da(qa.size()), db(qb.size());
-  tbb::parallel_for(std::size_t(0), qa.size(), [&](std::size_t i) { da[i] = std::sqrt(tb.Nearest(qa[i]).squared_distance); });
-  tbb::parallel_for(std::size_t(0), qb.size(), [&](std::size_t i) { db[i] = std::sqrt(ta.Nearest(qb[i]).squared_distance); });
+  tbb::parallel_for(std::size_t(0), qa.size(), [&](std::size_t i) { da[i] = to_b(qa[i]); });
+  tbb::parallel_for(std::size_t(0), qb.size(), [&](std::size_t i) { db[i] = to_a(qb[i]); });
   double suma = 0, sumb = 0;
   for (double d : da) suma += d;
   for (double d : db) sumb += d;

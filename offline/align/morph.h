@@ -2,9 +2,11 @@
 // Morphing between two aligned models (Klank et al. 2009, section III-C): each source point moves
 // toward its correspondence on the destination, P = eps * P_src + (1 - eps) * P_dst. The result
 // is the source mesh with its vertices moved, so that it renders like any downloaded model.
-// Correspondences are taken both ways: a vertex goes toward the mean of the destination points
-// that chose it as their closest vertex, or, when none did, toward its own closest destination
-// point; so the morph also reaches the parts of the destination that no vertex lies closest to.
+// The destination place of each vertex comes from a non-rigid warp of the source onto the
+// destination (a few steps of smoothed two-way closest points, see MorphOptions::warp_steps): a
+// vertex goes toward the mean of the destination points that chose it as their closest vertex,
+// or, when none did, toward its own closest destination point, so that the morph also reaches
+// the parts of the destination that no vertex lies closest to.
 #include <vector>
 
 #include "common/mesh.h"
@@ -21,6 +23,8 @@ struct MorphOptions {
   double max_edge_ratio = 0.03;
   std::size_t max_faces = 150000;  // refinement stops before exceeding this
   int smoothing_rounds = 2;        // rounds of averaging each vertex's displacement with its neighbours'
+  int warp_steps = 6;              // steps of the non-rigid warp onto the destination (1: one-shot
+                                   // closest points; more let vertices slide into uncovered parts)
   std::uint64_t seed = 1;
   void Check() const;                      // UsageError naming the field
 };
@@ -39,8 +43,8 @@ std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, cons
                                const MorphOptions& options = {});
 
 // Symmetric Chamfer distance: the mean of both mean closest-point distances between the meshes,
-// estimated from `samples` area-weighted points on each, measured against 8x denser samples of
-// the other (so that the estimator's own spacing adds little to small distances). Metres.
+// estimated from `samples` area-weighted points on each, each measured exactly to the other's
+// surface (so that identical meshes score zero, whatever the sampling). Metres.
 double ChamferDistance(const Mesh& a, const Mesh& b, std::size_t samples = 20000, std::uint64_t seed = 1);
 
 }  // namespace protofind

@@ -11,6 +11,7 @@
 #include "offline/align/cube_rotations.h"
 #include "offline/align/kdtree.h"
 #include "offline/align/morph.h"
+#include "offline/align/surface_distance.h"
 #include "offline/align/recovery.h"
 #include "offline/database/kitchen.h"
 
@@ -152,6 +153,29 @@ TEST(Morph, LiesBetweenSourceAndDestination) {
   EXPECT_THROW(MorphMeshes(a, b, al, bad), Error);
   bad.eps = {};
   EXPECT_THROW(MorphMeshes(a, b, al, bad), Error);
+}
+
+TEST(SurfaceDistance, EqualsTheClosestPointOverEveryTriangle) {
+  Rng rng(5);
+  const Mesh mesh = kitchen::Build("teapot", rng, 2);
+  const SurfaceDistance distance(mesh);
+  const auto box = BoundingBox(mesh);
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector3d p = box.min + (box.max - box.min).cwiseProduct(Eigen::Vector3d(rng.Uniform(), rng.Uniform(), rng.Uniform())) * 1.4 -
+                              0.2 * (box.max - box.min);
+    double best = 1e9;
+    for (const auto& f : mesh.faces) {
+      best = std::min(best, (ClosestPointOnTriangle(p, mesh.vertices[f[0]], mesh.vertices[f[1]], mesh.vertices[f[2]]) - p).norm());
+    }
+    ASSERT_NEAR(distance(p), best, 1e-9) << i;
+  }
+  // The closest point of a triangle, region by region.
+  const Eigen::Vector3d a(0, 0, 0), b(1, 0, 0), c(0, 1, 0);
+  EXPECT_TRUE(ClosestPointOnTriangle({0.2, 0.2, 1}, a, b, c).isApprox(Eigen::Vector3d(0.2, 0.2, 0)));
+  EXPECT_TRUE(ClosestPointOnTriangle({-1, -1, 0}, a, b, c).isApprox(a));
+  EXPECT_TRUE(ClosestPointOnTriangle({0.5, -1, 0}, a, b, c).isApprox(Eigen::Vector3d(0.5, 0, 0)));
+  EXPECT_TRUE(ClosestPointOnTriangle({1, 1, 0}, a, b, c).isApprox(Eigen::Vector3d(0.5, 0.5, 0)));
+  EXPECT_NEAR(ChamferDistance(mesh, mesh, 5000), 0.0, 1e-12) << "identical meshes: no estimator floor";
 }
 
 }  // namespace
