@@ -4,6 +4,7 @@
 
 #include <csignal>
 #include <iostream>
+#include <sstream>
 #include <thread>
 
 #include "common/error.h"
@@ -13,6 +14,7 @@
 #include "offline/database/make_database.h"
 #include "offline/select/bench_selection.h"
 #include "offline/views/build_views.h"
+#include "offline/scenes/render_scenes.h"
 #include "offline/select/selection.h"
 #include "offline/sources/fetch.h"
 #include "offline/sources/model_server.h"
@@ -211,6 +213,49 @@ Command VerifyCommand(const std::string&) {
           }};
 }
 
+Command RenderScenesCommand(const std::string& cl) {
+  return {"render-scenes", "render frames with ground-truth poses in the BOP layout (Embree: textures, lights, shadows, noise)",
+          [cl](CLI::App& app) {
+            auto o = std::make_shared<RenderScenesOptions>();
+            auto size = std::make_shared<std::string>();
+            auto scales = std::make_shared<std::vector<double>>();
+            app.add_option("--models", o->models, "targets: a manifest, a folder of meshes, or mesh files")->required();
+            app.add_option("--out", o->out, "dataset folder (BOP layout)")->required();
+            app.add_option("--pose-range", o->pose_range, "pose range file (the one build-views reads); default: a table at 0.5-1.2 m");
+            app.add_option("--frames", o->frames, "frames to render")->capture_default_str();
+            app.add_option("--seed", o->seed, "random seed (same seed, same frames)")->capture_default_str();
+            app.add_flag("--stereo", o->stereo, "also render the right image of a rectified pair");
+            app.add_option("--baseline", o->baseline_m, "stereo baseline, metres")->capture_default_str();
+            app.add_flag("--grey", o->grey, "grey images instead of colour");
+            app.add_option("--size", *size, "image size WxH (default: the pose range camera's; intrinsics are scaled)");
+            app.add_option("--clutter", o->clutter, "other objects on the table")->capture_default_str();
+            app.add_option("--occlusion", o->occlusion, "an occluder hides up to this share of the target (0: none)")->capture_default_str();
+            app.add_option("--scale-range", *scales, "true size / model size, drawn per model: MIN MAX")->expected(2);
+            app.add_option("--noise", o->noise, "camera noise, standard deviation (share of full scale)")->capture_default_str();
+            app.add_option("--blur", o->blur_px, "Gaussian blur, pixels")->capture_default_str();
+            app.add_option("--max-offset", o->max_offset, "object's image position: up to this share of the image from the centre")->capture_default_str();
+            return [o, size, scales, cl] {
+              if (!size->empty()) {
+                int w = 0, h = 0;
+                char x = 0;
+                std::istringstream in(*size);
+                if (!(in >> w >> x >> h) || (x != 'x' && x != 'X') || w <= 0 || h <= 0) throw UsageError("--size: '" + *size + "' is not WxH");
+                o->width = w;
+                o->height = h;
+              }
+              if (!scales->empty()) {
+                o->scale_min = (*scales)[0];
+                o->scale_max = (*scales)[1];
+              }
+              const auto s = RenderScenes(*o, cl);
+              std::cout << "dataset: " << o->out.string() << "\nframes: " << s.frames << ", models: " << s.models
+                        << ", mean visible share of the target: " << s.mean_visible << "\n";
+              PF_LOG_INFO("render-scenes: {} frames in {:.1f} s", s.frames, s.seconds);
+              return 0;
+            };
+          }};
+}
+
 Command MakeDatabaseCommand(const std::string& cl) {
   return {"make-database", "write a generated, labelled kitchen model database (catalog, models, truth)",
           [cl](CLI::App& app) {
@@ -345,7 +390,7 @@ Command MeshInfoCommand(const std::string&) {
 std::vector<Command> OfflineCommands(const std::string& cl) {
   return {MakeDatabaseCommand(cl), FetchModelsCommand(cl), SelectModelsCommand(cl), AlignModelsCommand(cl),
           MorphModelsCommand(cl), BuildViewsCommand(cl), MergePacksCommand(cl), PackInfoCommand(cl),
-          VerifyCommand(cl), BenchSelectionCommand(cl), ServeModelsCommand(cl), MeshInfoCommand(cl)};
+          VerifyCommand(cl), RenderScenesCommand(cl), BenchSelectionCommand(cl), ServeModelsCommand(cl), MeshInfoCommand(cl)};
 }
 
 }  // namespace protofind
