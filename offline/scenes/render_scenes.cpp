@@ -88,7 +88,7 @@ double Diameter(const Mesh& m) {
 }
 
 // Rotationally symmetric about the vertical axis through the box centre: turning the model by
-// a few odd angles moves its surface by under 1% of its size.
+// a few odd angles moves its surface by under 3% of its size (faceted lathes count).
 bool SymmetricAboutZ(const Mesh& m, double diameter) {
   const SurfaceDistance distance(m);
   const Eigen::Vector3d c = BoundingBox(m).center();
@@ -99,7 +99,7 @@ bool SymmetricAboutZ(const Mesh& m, double diameter) {
       const Eigen::Vector3d v = m.vertices[i] - c;
       worst = std::max(worst, distance(c + r * v));
     }
-    if (worst > 0.01 * diameter) return false;
+    if (worst > 0.03 * diameter) return false;
   }
   return true;
 }
