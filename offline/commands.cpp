@@ -15,6 +15,7 @@
 #include "offline/select/bench_selection.h"
 #include "offline/views/build_views.h"
 #include "offline/scenes/render_scenes.h"
+#include "offline/eval/evaluate.h"
 #include "offline/select/selection.h"
 #include "offline/sources/fetch.h"
 #include "offline/sources/model_server.h"
@@ -256,6 +257,22 @@ Command RenderScenesCommand(const std::string& cl) {
           }};
 }
 
+Command EvalCommand(const std::string&) {
+  return {"eval", "score detections (BOP CSV or JSON lines) against a BOP dataset's ground truth",
+          [](CLI::App& app) {
+            auto o = std::make_shared<EvalOptions>();
+            app.add_option("--gt", o->gt, "dataset folder (models/ and a split folder with scenes)")->required();
+            app.add_option("--detections", o->detections, "detections: BOP CSV or JSON lines")->required();
+            app.add_option("--split", o->split, "split folder (default: the first of test, val, train)");
+            app.add_option("--json", o->json, "write the report here");
+            app.add_option("--min-visible", o->min_visible, "instances seen less than this share are not targets")->capture_default_str()->check(CLI::Range(0.0, 1.0));
+            return [o] {
+              std::cout << FormatEvalReport(Evaluate(*o));
+              return 0;
+            };
+          }};
+}
+
 Command MakeDatabaseCommand(const std::string& cl) {
   return {"make-database", "write a generated, labelled kitchen model database (catalog, models, truth)",
           [cl](CLI::App& app) {
@@ -390,7 +407,7 @@ Command MeshInfoCommand(const std::string&) {
 std::vector<Command> OfflineCommands(const std::string& cl) {
   return {MakeDatabaseCommand(cl), FetchModelsCommand(cl), SelectModelsCommand(cl), AlignModelsCommand(cl),
           MorphModelsCommand(cl), BuildViewsCommand(cl), MergePacksCommand(cl), PackInfoCommand(cl),
-          VerifyCommand(cl), RenderScenesCommand(cl), BenchSelectionCommand(cl), ServeModelsCommand(cl), MeshInfoCommand(cl)};
+          VerifyCommand(cl), RenderScenesCommand(cl), EvalCommand(cl), BenchSelectionCommand(cl), ServeModelsCommand(cl), MeshInfoCommand(cl)};
 }
 
 }  // namespace protofind

@@ -19,7 +19,7 @@ protofind_test(test_common SOURCES common/hash_test.cpp common/files_test.cpp co
 protofind_test(test_formats SOURCES formats/mesh_io_test.cpp formats/pose_range_test.cpp formats/view_pack_test.cpp
   LIBS protofind_formats protofind_formats_mesh hdf5::hdf5)
 protofind_test(test_offline SOURCES offline/labels_test.cpp offline/d2_test.cpp offline/kmeans_test.cpp
-  offline/database_test.cpp offline/http_test.cpp offline/cli_test.cpp offline/align_test.cpp offline/view_sampling_test.cpp offline/edge_views_test.cpp offline/build_views_test.cpp offline/render_scenes_test.cpp
+  offline/database_test.cpp offline/http_test.cpp offline/cli_test.cpp offline/align_test.cpp offline/view_sampling_test.cpp offline/edge_views_test.cpp offline/build_views_test.cpp offline/render_scenes_test.cpp offline/eval_test.cpp
   LIBS protofind_offline PkgConfig::HTTPLIB ssl crypto)
 add_dependencies(test_offline protofind)
 protofind_test(test_online SOURCES online/gradient_pyramid_test.cpp

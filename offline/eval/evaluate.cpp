@@ -1,0 +1,336 @@
+#include "offline/eval/evaluate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include "common/error.h"
+#include "common/files.h"
+#include "common/json_file.h"
+#include "formats/detections.h"
+#include "formats/mesh_io.h"
+#include "offline/eval/pose_metrics.h"
+
+namespace fs = std::filesystem;
+
+namespace protofind {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct GtInstance {
+  int obj_id = 0;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // camera from model, mm
+  double visible = 1;
+};
+
+struct Image {
+  CameraIntrinsics camera;
+  std::vector<GtInstance> gt;
+};
+
+struct ObjectInfo {
+  std::unique_ptr<PoseMetrics> metrics;
+  bool symmetric = false;
+  double model_scale = 0;  // 0: unknown
+};
+
+Eigen::Isometry3d Pose(const nlohmann::json& r, const nlohmann::json& t, const std::string& where) {
+  if (!r.is_array() || r.size() != 9 || !t.is_array() || t.size() != 3) throw InputError(where + ": cam_R_m2c / cam_t_m2c malformed");
+  Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+  for (int i = 0; i < 9; ++i) p.linear()(i / 3, i % 3) = r.at(std::size_t(i)).get<double>();
+  p.translation() = Eigen::Vector3d(t.at(0).get<double>(), t.at(1).get<double>(), t.at(2).get<double>());
+  return p;
+}
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, std::size_t(q * double(v.size() - 1) + 0.5))];
+}
+
+struct Tally {
+  std::vector<double> target_mssd, target_mspd, target_addx;  // per target: matched error or inf, in units of the thresholds below
+  std::vector<double> det_addx;                                // per counted detection
+  std::vector<double> add, adds, rot, trans, scale;            // matched targets
+  double fp = 0;
+};
+
+nlohmann::json Summarise(const Tally& t, std::size_t images) {
+  auto share = [](const std::vector<double>& v, double limit) {
+    if (v.empty()) return 0.0;
+    double n = 0;
+    for (double x : v) n += x < limit;
+    return n / double(v.size());
+  };
+  double ar_mssd = 0, ar_mspd = 0;
+  for (int k = 1; k <= 10; ++k) {
+    ar_mssd += share(t.target_mssd, 0.05 * k) / 10;  // in units of the diameter
+    ar_mspd += share(t.target_mspd, 5.0 * k) / 10;   // in pixels at 640 px width
+  }
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return v.empty() ? std::nan("") : s / double(v.size());
+  };
+  nlohmann::json j = {{"targets", t.target_mssd.size()},
+                      {"detections", t.det_addx.size()},
+                      {"ar_mssd", ar_mssd},
+                      {"ar_mspd", ar_mspd},
+                      {"ar", 0.5 * (ar_mssd + ar_mspd)},
+                      {"recall_addx_10", share(t.target_addx, 0.1)},
+                      {"precision_addx_10", share(t.det_addx, 0.1)},
+                      {"add_mean_mm", mean(t.add)},
+                      {"adds_mean_mm", mean(t.adds)},
+                      {"rotation_deg_median", Quantile(t.rot, 0.5)},
+                      {"rotation_deg_p90", Quantile(t.rot, 0.9)},
+                      {"translation_mm_median", Quantile(t.trans, 0.5)},
+                      {"translation_mm_p90", Quantile(t.trans, 0.9)},
+                      {"false_positives_per_frame", images ? t.fp / double(images) : 0.0}};
+  if (!t.scale.empty()) {
+    j["scale_error_median"] = Quantile(t.scale, 0.5);
+    j["scale_error_p90"] = Quantile(t.scale, 0.9);
+  }
+  for (auto& [k, v] : j.items()) {
+    if (v.is_number_float() && !std::isfinite(v.get<double>())) v = nullptr;
+  }
+  return j;
+}
+
+void Append(Tally* into, const Tally& t) {
+  auto cat = [](std::vector<double>& a, const std::vector<double>& b) { a.insert(a.end(), b.begin(), b.end()); };
+  cat(into->target_mssd, t.target_mssd);
+  cat(into->target_mspd, t.target_mspd);
+  cat(into->target_addx, t.target_addx);
+  cat(into->det_addx, t.det_addx);
+  cat(into->add, t.add);
+  cat(into->adds, t.adds);
+  cat(into->rot, t.rot);
+  cat(into->trans, t.trans);
+  cat(into->scale, t.scale);
+  into->fp += t.fp;
+}
+
+}  // namespace
+
+nlohmann::json Evaluate(const EvalOptions& o) {
+  if (o.gt.empty()) throw UsageError("--gt: the dataset folder is required");
+  if (o.detections.empty()) throw UsageError("--detections: the detection file is required");
+  fs::path split = o.gt / o.split;
+  if (o.split.empty()) {
+    for (const char* s : {"test", "val", "train"}) {
+      if (fs::is_directory(o.gt / s)) {
+        split = o.gt / s;
+        break;
+      }
+    }
+  }
+  if (!fs::is_directory(split) || split == o.gt) throw InputError(o.gt.string() + ": no split folder (test, val or train; or give --split)");
+
+  // Objects: models_info.json and the models (BOP: millimetres).
+  const auto models_info = ReadJsonFile(o.gt / "models" / "models_info.json");
+  std::map<int, ObjectInfo> objects;
+  for (const auto& [key, info] : models_info.items()) {
+    const std::string where = (o.gt / "models" / "models_info.json").string() + ": object " + key;
+    const int id = std::stoi(key);
+    char name[32];
+    std::snprintf(name, sizeof(name), "obj_%06d.ply", id);
+    MeshLoadOptions mm;
+    mm.units = "mm";
+    mm.rest_on_plane = false;
+    const Mesh mesh = LoadMesh(o.gt / "models" / name, mm).mesh;
+    ModelForMetrics m;
+    const std::size_t stride = std::max<std::size_t>(1, mesh.vertices.size() / 1500);
+    for (std::size_t i = 0; i < mesh.vertices.size(); i += stride) m.points_mm.push_back(1000.0 * mesh.vertices[i]);
+    if (!info.contains("diameter") || !info["diameter"].is_number() || !(info["diameter"].get<double>() > 0)) {
+      throw InputError(where + ": diameter is missing or not positive");
+    }
+    m.diameter_mm = info["diameter"].get<double>();
+    ObjectInfo oi;
+    if (info.contains("symmetries_continuous")) {
+      for (const auto& s : info["symmetries_continuous"]) {
+        const auto& a = s.at("axis");
+        const auto& off = s.at("offset");
+        const auto sym = DiscretiseContinuousSymmetry(Eigen::Vector3d(a.at(0), a.at(1), a.at(2)), Eigen::Vector3d(off.at(0), off.at(1), off.at(2)),
+                                                      m.points_mm, m.diameter_mm);
+        m.symmetries.insert(m.symmetries.end(), sym.begin(), sym.end());
+      }
+    }
+    if (info.contains("symmetries_discrete")) {
+      for (const auto& s : info["symmetries_discrete"]) {
+        if (!s.is_array() || s.size() != 16) throw InputError(where + ": symmetries_discrete entries must be 16 numbers");
+        Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+        for (int i = 0; i < 12; ++i) t.matrix()(i / 4, i % 4) = s.at(std::size_t(i)).get<double>();
+        m.symmetries.push_back(t);
+      }
+    }
+    oi.symmetric = !m.symmetries.empty();
+    oi.model_scale = info.value("model_scale", 0.0);
+    oi.metrics = std::make_unique<PoseMetrics>(std::move(m));
+    objects[id] = std::move(oi);
+  }
+
+  // Ground truth per image.
+  std::map<std::pair<int, int>, Image> images;
+  std::vector<fs::path> scenes;
+  for (const auto& e : fs::directory_iterator(split)) {
+    if (e.is_directory() && fs::exists(e.path() / "scene_gt.json")) scenes.push_back(e.path());
+  }
+  std::sort(scenes.begin(), scenes.end());
+  if (scenes.empty()) throw InputError(split.string() + ": holds no scene folder with a scene_gt.json");
+  for (const auto& scene : scenes) {
+    const int scene_id = std::stoi(scene.filename().string());
+    const auto gt = ReadJsonFile(scene / "scene_gt.json");
+    const auto cams = ReadJsonFile(scene / "scene_camera.json");
+    nlohmann::json info = fs::exists(scene / "scene_gt_info.json") ? ReadJsonFile(scene / "scene_gt_info.json") : nlohmann::json::object();
+    for (const auto& [im, list] : gt.items()) {
+      const std::string where = (scene / "scene_gt.json").string() + ": image " + im;
+      Image img;
+      if (!cams.contains(im)) throw InputError((scene / "scene_camera.json").string() + ": image " + im + " is missing");
+      const auto& k = cams[im].at("cam_K");
+      img.camera = {k.at(0), k.at(4), k.at(2), k.at(5), 640, 480};
+      for (std::size_t i = 0; i < list.size(); ++i) {
+        GtInstance g;
+        g.obj_id = list[i].at("obj_id");
+        g.pose = Pose(list[i].at("cam_R_m2c"), list[i].at("cam_t_m2c"), where);
+        if (info.contains(im) && info[im].size() > i) g.visible = info[im][i].value("visib_fract", 1.0);
+        if (!objects.count(g.obj_id)) throw InputError(where + ": obj_id " + std::to_string(g.obj_id) + " is not in models_info.json");
+        img.gt.push_back(g);
+      }
+      images[{scene_id, std::stoi(im)}] = img;
+    }
+  }
+  // Image width for the MSPD thresholds: BOP scales them by width / 640.
+  double width = 640;
+  if (fs::exists(o.gt / "camera.json")) width = ReadJsonFile(o.gt / "camera.json").value("width", 640.0);
+
+  const auto detections = ReadDetections(o.detections);
+  std::map<std::tuple<int, int, int>, std::vector<const Detection*>> groups;
+  std::map<std::pair<int, int>, double> times;
+  for (const auto& d : detections) {
+    const std::string where = o.detections.string() + ":" + std::to_string(d.line);
+    if (!images.count({d.scene_id, d.im_id})) {
+      throw InputError(where + ": scene " + std::to_string(d.scene_id) + " image " + std::to_string(d.im_id) + " is not in the ground truth");
+    }
+    if (!objects.count(d.obj_id)) throw InputError(where + ": obj_id " + std::to_string(d.obj_id) + " is not in models_info.json");
+    groups[{d.scene_id, d.im_id, d.obj_id}].push_back(&d);
+    if (d.time_s >= 0) times.emplace(std::make_pair(d.scene_id, d.im_id), d.time_s);
+  }
+
+  std::map<int, Tally> tallies;
+  for (const auto& [key, img] : images) {
+    std::set<int> ids;
+    for (const auto& g : img.gt) ids.insert(g.obj_id);
+    for (const auto& [gk, list] : groups) {
+      if (std::get<0>(gk) == key.first && std::get<1>(gk) == key.second) ids.insert(std::get<2>(gk));
+    }
+    for (int obj : ids) {
+      const ObjectInfo& oi = objects.at(obj);
+      const double d = oi.metrics->model().diameter_mm;
+      Tally& t = tallies[obj];
+      std::vector<std::size_t> gts;
+      for (std::size_t i = 0; i < img.gt.size(); ++i) {
+        if (img.gt[i].obj_id == obj) gts.push_back(i);
+      }
+      std::vector<const Detection*> dets;
+      if (auto it = groups.find({key.first, key.second, obj}); it != groups.end()) dets = it->second;
+      std::stable_sort(dets.begin(), dets.end(), [](const Detection* a, const Detection* b) { return a->score > b->score; });
+      std::vector<std::optional<PoseErrors>> matched(gts.size());
+      for (const Detection* det : dets) {
+        Eigen::Isometry3d est = Eigen::Isometry3d::Identity();
+        est.linear() = det->R;
+        est.translation() = det->t_mm;
+        double best = kInf;
+        std::size_t best_i = gts.size();
+        PoseErrors best_e;
+        for (std::size_t i = 0; i < gts.size(); ++i) {
+          if (matched[i]) continue;
+          const PoseErrors e = oi.metrics->Errors(est, img.gt[gts[i]].pose, img.camera);
+          if (e.mssd_mm < best) {
+            best = e.mssd_mm;
+            best_i = i;
+            best_e = e;
+          }
+        }
+        if (best_i == gts.size()) {  // nothing left to match: a false positive
+          t.det_addx.push_back(kInf);
+          t.fp++;
+          continue;
+        }
+        matched[best_i] = best_e;
+        if (img.gt[gts[best_i]].visible < o.min_visible) continue;  // not a target: neither counted nor held against
+        const double addx = (oi.symmetric ? best_e.adds_mm : best_e.add_mm) / d;
+        t.det_addx.push_back(addx);
+        if (addx >= 0.1) t.fp++;
+        if (det->scale && oi.model_scale > 0) t.scale.push_back(std::abs(*det->scale / oi.model_scale - 1.0));
+      }
+      for (std::size_t i = 0; i < gts.size(); ++i) {
+        if (img.gt[gts[i]].visible < o.min_visible) continue;
+        if (!matched[i]) {
+          t.target_mssd.push_back(kInf);
+          t.target_mspd.push_back(kInf);
+          t.target_addx.push_back(kInf);
+          continue;
+        }
+        const PoseErrors& e = *matched[i];
+        t.target_mssd.push_back(e.mssd_mm / d);
+        t.target_mspd.push_back(e.mspd_px * 640.0 / width);
+        t.target_addx.push_back((oi.symmetric ? e.adds_mm : e.add_mm) / d);
+        t.add.push_back(e.add_mm);
+        t.adds.push_back(e.adds_mm);
+        t.rot.push_back(e.rotation_deg);
+        t.trans.push_back(e.translation_mm);
+      }
+    }
+  }
+  nlohmann::json report = {{"format", "protofind-eval"}, {"format_version", 1}, {"gt", fs::absolute(o.gt).string()},
+                           {"detections_file", fs::absolute(o.detections).string()}, {"images", images.size()}};
+  Tally all;
+  nlohmann::json per = nlohmann::json::object();
+  for (const auto& [obj, t] : tallies) {
+    per[std::to_string(obj)] = Summarise(t, images.size());
+    Append(&all, t);
+  }
+  report["objects"] = per;
+  report["overall"] = Summarise(all, images.size());
+  double time = 0;
+  for (const auto& [k, v] : times) time += v;
+  report["overall"]["time_per_frame_s"] = times.empty() ? nlohmann::json(nullptr) : nlohmann::json(time / double(times.size()));
+  if (!o.json.empty()) WriteFileAtomic(o.json, report.dump(1) + "\n");
+  return report;
+}
+
+std::string FormatEvalReport(const nlohmann::json& r) {
+  std::ostringstream os;
+  auto num = [](const nlohmann::json& v, const char* fmt) {
+    if (v.is_null()) return std::string("-");
+    char buf[32];
+    std::snprintf(buf, sizeof(buf), fmt, v.get<double>());
+    return std::string(buf);
+  };
+  auto row = [&](const std::string& name, const nlohmann::json& s) {
+    char buf[320];
+    std::snprintf(buf, sizeof(buf), "%-8s %7d %7d  %6s %6s  %6s %6s  %7s %7s  %6s %6s  %7s %7s  %6s\n", name.c_str(), s["targets"].get<int>(),
+                  s["detections"].get<int>(), num(s["ar_mssd"], "%.3f").c_str(), num(s["ar_mspd"], "%.3f").c_str(),
+                  num(s["recall_addx_10"], "%.3f").c_str(), num(s["precision_addx_10"], "%.3f").c_str(), num(s["add_mean_mm"], "%.1f").c_str(),
+                  num(s["adds_mean_mm"], "%.1f").c_str(), num(s["rotation_deg_median"], "%.2f").c_str(), num(s["rotation_deg_p90"], "%.2f").c_str(),
+                  num(s["translation_mm_median"], "%.1f").c_str(), num(s["translation_mm_p90"], "%.1f").c_str(),
+                  num(s["false_positives_per_frame"], "%.2f").c_str());
+    os << buf;
+  };
+  os << "images: " << r["images"] << "\n";
+  os << "object   targets    dets  AR_MSSD AR_MSPD  rec@.1d prec@.1d  ADD mm ADD-S mm  rot50  rot90  trans50 trans90  FP/frm\n";
+  for (const auto& [k, v] : r["objects"].items()) row(k, v);
+  row("all", r["overall"]);
+  const auto& o = r["overall"];
+  if (o.contains("scale_error_median")) os << "scale error: median " << num(o["scale_error_median"], "%.4f") << ", p90 " << num(o["scale_error_p90"], "%.4f") << "\n";
+  os << "time per frame: " << num(o["time_per_frame_s"], "%.3f") << " s\n";
+  return os.str();
+}
+
+}  // namespace protofind
