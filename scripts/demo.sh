@@ -57,6 +57,19 @@ YAML
 "$pf" pack-info "$out/mug_views.h5" | sed 's/^/  /'
 "$pf" verify "$out/mug_views.h5" | sed 's/^/  /'
 echo
+echo "== 6. a stereo scene of the best ranked mug on the table, with ground truth (BOP layout)"
+python3 - "$out" <<'PY'
+import json, os, sys
+out = sys.argv[1]
+m = json.load(open(out + "/morphs/manifest.json"))
+first = next(e for e in m["models"] if e.get("role") == "inlier")
+entry = dict(first, file=os.path.join(out, "morphs", first["file"]) if not os.path.isabs(first["file"]) else first["file"])
+json.dump({"format": "protofind-models", "format_version": 1, "label": m.get("label", ""), "models": [entry]},
+          open(out + "/scene_model.json", "w"))
+PY
+"$pf" --log-level warn render-scenes --models "$out/scene_model.json" --out "$out/scene" --pose-range "$out/table_world.yaml" \
+  --frames 4 --stereo --occlusion 0.2 | sed 's/^/  /'
+echo
 echo "== outputs"
 echo "  database:      $out/database (truth in truth.json)"
 echo "  fetched:       $out/fetched/manifest.json"
@@ -66,4 +79,5 @@ echo "  morphs:        $out/morphs/manifest.json (inliers and morphs, the input 
 echo "  side-by-side:  $out/morphs.png"
 echo "  view pack:     $out/mug_views.h5 (h5dump -H shows its layout)"
 echo "  view pictures: $out/views_debug/ (kept edge samples green, hidden ones red)"
+echo "  scene:         $out/scene/test/000001/rgb/ (left), rgb_right/ (right), scene_gt.json; calibration in $out/scene/calibration/"
 echo "  (matching comes with the next stage)"

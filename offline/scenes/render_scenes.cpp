@@ -222,7 +222,9 @@ RenderScenesSummary RenderScenes(const RenderScenesOptions& o, const std::string
   const fs::path scene_dir = o.out / "test" / "000001";
   const std::string image_kind = o.grey ? "gray" : "rgb";
   for (const std::string sub : {image_kind, std::string("depth"), std::string("mask_visib")}) EnsureDirectory(scene_dir / sub);
-  if (o.stereo) EnsureDirectory(scene_dir / (image_kind + "_right"));
+  if (o.stereo) {
+    for (const std::string sub : {image_kind + "_right", std::string("depth_right"), std::string("mask_visib_right")}) EnsureDirectory(scene_dir / sub);
+  }
   EnsureDirectory(o.out / "models");
 
   nlohmann::json models_info = nlohmann::json::object();
@@ -336,12 +338,16 @@ RenderScenesSummary RenderScenes(const RenderScenesOptions& o, const std::string
     }
     // The occluder: a box between the camera and the target, moved sideways until it hides about
     // the chosen share of the target (measured on a quarter-size id image).
+    double requested_occlusion = 0;
     if (o.occlusion > 0) {
       const double want = rng.Uniform(0.0, o.occlusion);
+      requested_occlusion = want;
       const double ground = (eye - centre).head<2>().norm();
       const Eigen::Vector2d side(-to_camera.y(), to_camera.x());
-      const Eigen::Vector2d base = centre.head<2>() + to_camera * std::min(0.35 * ground, target_radius + 0.12);
-      const double height = tbox.size().z() * (0.6 + 0.6 * rng.Uniform());
+      const double gap = std::min(0.35 * ground, target_radius + 0.04);
+      const Eigen::Vector2d base = centre.head<2>() + to_camera * gap;
+      // Tall enough to reach into the line of sight over the gap: the camera looks down at it.
+      const double height = tbox.size().z() * (0.7 + 0.4 * rng.Uniform()) + gap * std::tan(lat);
       SceneObject occ;
       occ.mesh = shapes::Box({0, 0, 0.5 * height}, {0.03, 2.2 * target_radius, height});
       occ.albedo = {0.35f, 0.5f + 0.3f * float(rng.Uniform()), 0.7f};
@@ -354,8 +360,8 @@ RenderScenesSummary RenderScenes(const RenderScenesOptions& o, const std::string
       const int all = cv::countNonZero(alone.Render(camera_from_world, quarter, {}, 0, false).ids == target_id);
       double best_error = 1e9;
       Eigen::Isometry3d best = Eigen::Isometry3d::Identity();
-      for (int k = 0; k <= 16 && all > 0; ++k) {
-        const double offset = (k / 8.0 - 1.0) * 2.5 * target_radius;
+      for (int k = 0; k <= 32 && all > 0; ++k) {
+        const double offset = (k / 16.0 - 1.0) * 2.5 * target_radius;
         Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
         pose.linear() = Eigen::AngleAxisd(std::atan2(to_camera.y(), to_camera.x()), Eigen::Vector3d::UnitZ()).toRotationMatrix();
         const Eigen::Vector2d p = base + side * offset;
@@ -396,6 +402,10 @@ RenderScenesSummary RenderScenes(const RenderScenesOptions& o, const std::string
       const RenderedImages right = scene.Render(right_from_left * camera_from_world, cam, lights);
       WriteImage(scene_dir / (image_kind + "_right") / (std::string(stem) + ".png"),
                  Develop(right.colour, o, o.seed * 31 + std::uint64_t(frame) + 0x5bd1e995ull, o.grey));
+      cv::Mat right16;
+      right.depth.convertTo(right16, CV_16U, 1000.0 / kDepthScale);
+      WriteImage(scene_dir / "depth_right" / (std::string(stem) + ".png"), right16);
+      WriteImage(scene_dir / "mask_visib_right" / (std::string(stem) + "_000000.png"), cv::Mat(right.ids == target_id));
     }
 
     const Eigen::Isometry3d camera_from_target = camera_from_world * world_from_target;
@@ -416,7 +426,8 @@ RenderScenesSummary RenderScenes(const RenderScenesOptions& o, const std::string
     };
     const double fract = px_all > 0 ? double(px_visib) / px_all : 0.0;
     scene_gt_info[std::to_string(frame)] = {{{"bbox_obj", bbox(target_alone)}, {"bbox_visib", bbox(visible)}, {"px_count_all", px_all},
-                                             {"px_count_valid", px_all}, {"px_count_visib", px_visib}, {"visib_fract", fract}}};
+                                             {"px_count_valid", px_all}, {"px_count_visib", px_visib}, {"visib_fract", fract},
+                                             {"occlusion_requested", requested_occlusion}}};
     summary.mean_visible += fract;
     summary.frames++;
     progress.Tick();

@@ -12,6 +12,8 @@
 //   OUT/test/000001/scene_camera.json    cam_K, depth_scale, cam_R_w2c, cam_t_w2c (+ baseline_mm)
 //   OUT/test/000001/scene_gt.json        cam_R_m2c, cam_t_m2c (mm), obj_id
 //   OUT/test/000001/scene_gt_info.json   bbox_obj, bbox_visib, px_count_all, px_count_visib, visib_fract
+//                                        (+ occlusion_requested)
+//   OUT/test/000001/depth_right, mask_visib_right   with --stereo: the right camera's
 //   OUT/calibration/camera.yml           OpenCV FileStorage, as calibrateCamera writes it;
 //                                        with --stereo intrinsics.yml and extrinsics.yml as
 //                                        OpenCV's stereo_calib writes them (rectified pair)

@@ -109,6 +109,54 @@ TEST(RenderScenes, GroundTruthReprojectsOntoTheDepthMap) {
   EXPECT_NEAR(p2.at<double>(0, 3), -0.06 * 525.0, 1e-6);
 }
 
+TEST(RenderScenes, StereoDisparityIsBaselineTimesFocalOverDepth) {
+  Scenes s;
+  s.options.frames = 2;
+  RenderScenes(s.options, "test");
+  const fs::path scene = s.options.out / "test/000001";
+  for (const char* stem : {"000000", "000001"}) {
+    const cv::Mat dl = cv::imread((scene / "depth" / (std::string(stem) + ".png")).string(), cv::IMREAD_UNCHANGED);
+    const cv::Mat dr = cv::imread((scene / "depth_right" / (std::string(stem) + ".png")).string(), cv::IMREAD_UNCHANGED);
+    const cv::Mat ml = cv::imread((scene / "mask_visib" / (std::string(stem) + "_000000.png")).string(), cv::IMREAD_UNCHANGED);
+    const cv::Mat mr = cv::imread((scene / "mask_visib_right" / (std::string(stem) + "_000000.png")).string(), cv::IMREAD_UNCHANGED);
+    int checked = 0, agree = 0;
+    for (int y = 0; y < 480; y += 2) {
+      for (int x = 0; x < 640; x += 2) {
+        if (!ml.at<std::uint8_t>(y, x)) continue;
+        const double z_m = dl.at<std::uint16_t>(y, x) * 1e-4;
+        const double xr = x - 0.06 * 525.0 / z_m;  // rectified pair: same row, shifted by B f / z
+        const int xi = int(std::lround(xr));
+        if (xi < 1 || xi >= 639) continue;
+        checked++;
+        // The same surface point, seen from the right camera: the target, at the same depth.
+        bool found = false;
+        for (int dx = -1; dx <= 1 && !found; ++dx) {
+          found = mr.at<std::uint8_t>(y, xi + dx) && std::abs(dr.at<std::uint16_t>(y, xi + dx) * 1e-4 - z_m) < 0.004;
+        }
+        agree += found;
+      }
+    }
+    ASSERT_GT(checked, 100);
+    EXPECT_GT(double(agree) / checked, 0.95) << stem << ": " << agree << " of " << checked;
+  }
+}
+
+TEST(RenderScenes, OcclusionLevelsMatchTheRequestedOnes) {
+  Scenes s;
+  s.options.frames = 8;
+  s.options.stereo = false;
+  s.options.clutter = 0;
+  s.options.occlusion = 0.6;
+  RenderScenes(s.options, "test");
+  const auto info = ReadJsonFile(s.options.out / "test/000001/scene_gt_info.json");
+  int close = 0;
+  for (const auto& [im, list] : info.items()) {
+    const double requested = list[0]["occlusion_requested"], seen = 1.0 - list[0]["visib_fract"].get<double>();
+    close += std::abs(requested - seen) < 0.12;
+  }
+  EXPECT_GE(close, 6) << info.dump();
+}
+
 TEST(RenderScenes, SameSeedSameFramesAndOcclusionHides) {
   Scenes a, b;
   a.options.frames = b.options.frames = 3;
