@@ -21,7 +21,7 @@ option(PROTOFIND_BUILD_BENCHMARKS "Build the benchmarks" ON)
 
 # ---- every dependency, in one place -------------------------------------------------------
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
 find_package(TBB REQUIRED)
 find_package(assimp REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)

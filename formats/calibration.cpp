@@ -1,0 +1,126 @@
+#include "formats/calibration.h"
+
+#include <opencv2/core.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+
+#include "common/error.h"
+#include "common/files.h"
+
+namespace fs = std::filesystem;
+
+namespace protofind {
+
+bool CameraCalibration::has_distortion() const {
+  for (double d : distortion) {
+    if (d != 0) return true;
+  }
+  return false;
+}
+
+namespace {
+
+CameraCalibration FromOpenCv(const fs::path& path, std::optional<std::pair<int, int>> fallback) {
+  const std::string where = path.string();
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path.string(), cv::FileStorage::READ)) throw InputError(where + ": cannot be read as an OpenCV calibration file");
+  } catch (const cv::Exception& e) {
+    throw InputError(where + ": not a valid OpenCV FileStorage file (" + e.msg + ")");
+  }
+  cv::Mat k;
+  std::string used;
+  for (const char* name : {"camera_matrix", "K", "M1", "cameraMatrix"}) {
+    if (!fs[name].empty()) {
+      fs[name] >> k;
+      used = name;
+      break;
+    }
+  }
+  if (k.empty()) throw InputError(where + ": no camera matrix (camera_matrix, K or M1)");
+  if (k.rows != 3 || k.cols != 3) throw InputError(where + ": " + used + " is " + std::to_string(k.rows) + "x" + std::to_string(k.cols) + ", not 3x3");
+  k.convertTo(k, CV_64F);
+  CameraCalibration c;
+  c.camera.fx = k.at<double>(0, 0);
+  c.camera.fy = k.at<double>(1, 1);
+  c.camera.cx = k.at<double>(0, 2);
+  c.camera.cy = k.at<double>(1, 2);
+  for (const char* name : {"distortion_coefficients", "D", "D1", "distCoeffs"}) {
+    if (!fs[name].empty()) {
+      cv::Mat d;
+      fs[name] >> d;
+      d.convertTo(d, CV_64F);
+      for (int i = 0; i < int(d.total()); ++i) c.distortion.push_back(d.at<double>(i));
+      break;
+    }
+  }
+  int w = 0, h = 0;
+  if (!fs["image_width"].empty()) fs["image_width"] >> w;
+  else if (!fs["width"].empty()) fs["width"] >> w;
+  if (!fs["image_height"].empty()) fs["image_height"] >> h;
+  else if (!fs["height"].empty()) fs["height"] >> h;
+  if ((w <= 0 || h <= 0) && fallback) std::tie(w, h) = *fallback;
+  if (w <= 0 || h <= 0) throw InputError(where + ": image_width / image_height are missing");
+  c.camera.width = w;
+  c.camera.height = h;
+  return c;
+}
+
+std::vector<double> Data(const YAML::Node& node, const std::string& where, const std::string& field, std::size_t n) {
+  if (!node || !node["data"] || !node["data"].IsSequence()) throw InputError(where + ": field '" + field + ".data' is missing");
+  std::vector<double> v;
+  try {
+    for (const auto& x : node["data"]) v.push_back(x.as<double>());
+  } catch (const YAML::Exception&) {
+    throw InputError(where + ": field '" + field + ".data' holds a non-number");
+  }
+  if (n && v.size() != n) throw InputError(where + ": field '" + field + ".data' has " + std::to_string(v.size()) + " numbers, expected " + std::to_string(n));
+  return v;
+}
+
+CameraCalibration FromRos(const fs::path& path, const YAML::Node& doc) {
+  const std::string where = path.string();
+  CameraCalibration c;
+  try {
+    if (!doc["image_width"] || !doc["image_height"]) throw InputError(where + ": field 'image_width' or 'image_height' is missing");
+    c.camera.width = doc["image_width"].as<int>();
+    c.camera.height = doc["image_height"].as<int>();
+  } catch (const YAML::Exception&) {
+    throw InputError(where + ": image_width / image_height must be whole numbers");
+  }
+  const auto k = Data(doc["camera_matrix"], where, "camera_matrix", 9);
+  c.camera.fx = k[0];
+  c.camera.cx = k[2];
+  c.camera.fy = k[4];
+  c.camera.cy = k[5];
+  if (doc["distortion_coefficients"]) c.distortion = Data(doc["distortion_coefficients"], where, "distortion_coefficients", 0);
+  return c;
+}
+
+}  // namespace
+
+CameraCalibration ReadCameraCalibration(const fs::path& path, std::optional<std::pair<int, int>> fallback) {
+  const std::string where = path.string();
+  const std::string text = ReadFileBytes(path);
+  CameraCalibration c;
+  if (text.rfind("%YAML", 0) == 0 || text.find("<opencv_storage>") != std::string::npos) {
+    c = FromOpenCv(path, fallback);
+  } else {
+    YAML::Node doc;
+    try {
+      doc = YAML::Load(text);
+    } catch (const YAML::Exception& e) {
+      throw InputError(where + ": not an OpenCV or ROS calibration file (line " + std::to_string(e.mark.line + 1) + ": " + e.msg + ")");
+    }
+    if (!doc.IsMap() || !doc["camera_matrix"]) throw InputError(where + ": no camera_matrix (neither an OpenCV nor a ROS camera_info file)");
+    c = FromRos(path, doc);
+  }
+  c.camera.Check(where);
+  for (double d : c.distortion) {
+    if (!std::isfinite(d)) throw InputError(where + ": distortion coefficients must be finite");
+  }
+  return c;
+}
+
+}  // namespace protofind

@@ -1,0 +1,251 @@
+// match-online: the robot-side matcher. Loads view packs and a camera calibration, reads frames,
+// and writes one JSON line per detection (and a BOP CSV and overlay pictures on request).
+// Links the common and formats layers, OpenCV and TBB; never assimp or Embree.
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+
+#include "common/cli.h"
+#include "common/error.h"
+#include "common/files.h"
+#include "common/log.h"
+#include "common/threading.h"
+#include "common/version.h"
+#include "formats/calibration.h"
+#include "formats/detections.h"
+#include "formats/view_pack.h"
+#include "online/search/gradient_pyramid.h"
+#include "online/search/shape_search.h"
+
+namespace fs = std::filesystem;
+using namespace protofind;
+
+namespace {
+
+struct Options {
+  std::vector<fs::path> packs;
+  fs::path calib, bop, overlay;
+  std::string input;
+  SearchOptions search;
+  double roll_min_deg = 0, roll_max_deg = 0;
+  int threads = 0;
+  int scene_id = 1;
+  std::vector<int> obj_ids;
+};
+
+// Frames from an image, a folder of images, an image-sequence pattern, a video or a device.
+class FrameSource {
+ public:
+  explicit FrameSource(const std::string& input) : input_(input) {
+    std::error_code ec;
+    if (fs::is_directory(input, ec)) {
+      for (const auto& e : fs::directory_iterator(input)) {
+        const std::string ext = e.path().extension().string();
+        if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" || ext == ".tiff" || ext == ".pgm" || ext == ".ppm")) {
+          files_.push_back(e.path());
+        }
+      }
+      std::sort(files_.begin(), files_.end());
+      if (files_.empty()) throw InputError(input + ": the folder holds no images");
+    } else if (fs::is_regular_file(input, ec) && !cv::imread(input, cv::IMREAD_UNCHANGED).empty()) {
+      files_.push_back(input);
+    } else if (!input.empty() && std::all_of(input.begin(), input.end(), ::isdigit)) {
+      if (!capture_.open(std::stoi(input))) throw InputError("camera device " + input + " cannot be opened");
+    } else if (input.find('%') != std::string::npos || fs::is_regular_file(input, ec)) {
+      if (!capture_.open(input)) throw InputError(input + ": cannot be read as a video or an image sequence");
+    } else {
+      throw InputError(input + ": no such image, folder, video or sequence");
+    }
+  }
+  // False at the end. InputError for an unreadable file.
+  bool Next(cv::Mat* frame, std::string* name, int* im_id) {
+    if (!files_.empty()) {
+      if (next_ >= files_.size()) return false;
+      const fs::path& p = files_[next_];
+      *frame = cv::imread(p.string(), cv::IMREAD_COLOR);
+      if (frame->empty()) throw InputError(p.string() + ": cannot be read as an image");
+      *name = p.string();
+      const std::string stem = p.stem().string();
+      *im_id = !stem.empty() && std::all_of(stem.begin(), stem.end(), ::isdigit) ? std::stoi(stem) : int(next_);
+      next_++;
+      return true;
+    }
+    if (!capture_.read(*frame) || frame->empty()) return false;
+    *name = input_ + "#" + std::to_string(next_);
+    *im_id = int(next_++);
+    return true;
+  }
+
+ private:
+  std::string input_;
+  std::vector<fs::path> files_;
+  cv::VideoCapture capture_;
+  std::size_t next_ = 0;
+};
+
+void CheckCamera(const CameraIntrinsics& pack, const CameraIntrinsics& calib, const std::string& pack_name, const std::string& calib_name) {
+  const bool same = pack.width == calib.width && pack.height == calib.height && std::abs(pack.fx / calib.fx - 1) < 0.01 &&
+                    std::abs(pack.fy / calib.fy - 1) < 0.01 && std::abs(pack.cx - calib.cx) < 2 && std::abs(pack.cy - calib.cy) < 2;
+  if (!same) {
+    char buf[400];
+    std::snprintf(buf, sizeof(buf), "%s: built for a %dx%d camera with f %.1f/%.1f, c %.1f/%.1f, but %s says %dx%d, f %.1f/%.1f, c %.1f/%.1f; "
+                  "rebuild the pack for this camera",
+                  pack_name.c_str(), pack.width, pack.height, pack.fx, pack.fy, pack.cx, pack.cy, calib_name.c_str(), calib.width, calib.height,
+                  calib.fx, calib.fy, calib.cx, calib.cy);
+    throw InputError(buf);
+  }
+}
+
+void DrawOverlay(cv::Mat* image, const SearchModels& models, const Match& m) {
+  const auto& model = models.models[std::size_t(m.model)];
+  const auto& view = model.levels.front().views[std::size_t(m.view)];
+  const double scale = std::pow(2.0, model.levels.front().level), c = std::cos(m.rotation_rad), s = std::sin(m.rotation_rad);
+  for (const auto& f : view.features) {
+    const cv::Point2d p(m.x + scale * (c * f.dx - s * f.dy), m.y + scale * (s * f.dx + c * f.dy));
+    cv::circle(*image, p, std::max(1, int(scale / 2)), {40, 230, 40}, cv::FILLED, cv::LINE_AA);
+  }
+  cv::rectangle(*image, m.box, {0, 200, 255}, 1);
+  char text[160];
+  std::snprintf(text, sizeof(text), "%s %.2f", model.name.c_str(), m.score);
+  cv::putText(*image, text, {int(m.box.x), std::max(12, int(m.box.y) - 4)}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 200, 255}, 1, cv::LINE_AA);
+}
+
+int Run(const Options& o) {
+  o.search.Check();
+  const auto limit = LimitThreads(o.threads);
+  // Packs: each becomes its own set of models; all must be for the calibration's camera.
+  std::vector<std::unique_ptr<SearchModels>> packs;
+  std::vector<std::string> pack_names;
+  for (const auto& p : o.packs) {
+    packs.push_back(std::make_unique<SearchModels>(ReadViewPack(p), p.string()));
+    pack_names.push_back(p.string());
+  }
+  FrameSource frames(o.input);
+  cv::Mat frame;
+  std::string name;
+  int im_id = 0;
+  std::optional<CameraCalibration> calib;
+  std::vector<Detection> bop;
+  if (!o.overlay.empty()) EnsureDirectory(o.overlay);
+  int frame_index = 0;
+  SearchOptions search = o.search;
+  search.roll_min_rad = o.roll_min_deg * M_PI / 180;
+  search.roll_max_rad = o.roll_max_deg * M_PI / 180;
+  std::size_t total = 0;
+  double total_time = 0;
+  while (frames.Next(&frame, &name, &im_id)) {
+    if (!calib) {
+      calib = ReadCameraCalibration(o.calib, std::make_pair(frame.cols, frame.rows));
+      if (calib->has_distortion()) PF_LOG_WARN("{}: distortion is not removed yet; frames are used as they are", o.calib.string());
+      for (std::size_t i = 0; i < packs.size(); ++i) CheckCamera(packs[i]->camera, calib->camera, pack_names[i], o.calib.string());
+    }
+    if (frame.cols != calib->camera.width || frame.rows != calib->camera.height) {
+      throw InputError(name + ": the frame is " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) + ", the calibration " +
+                       std::to_string(calib->camera.width) + "x" + std::to_string(calib->camera.height));
+    }
+    const auto start = std::chrono::steady_clock::now();
+    int levels = 1;
+    for (const auto& p : packs)
+      for (const auto& m : p->models) levels = std::max(levels, m.levels.back().level + 1);
+    if (o.search.levels > 0) levels = o.search.levels;
+    GradientPyramidOptions gp;
+    gp.levels = levels;
+    gp.min_contrast = o.search.min_contrast;
+    const auto pyramid = BuildGradientPyramid(frame, gp);
+    std::vector<std::pair<std::size_t, Match>> found;
+    for (std::size_t pi = 0; pi < packs.size(); ++pi) {
+      for (const auto& m : Search(*packs[pi], pyramid, search)) found.emplace_back(pi, m);
+    }
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    total_time += seconds;
+    cv::Mat overlay = o.overlay.empty() ? cv::Mat() : frame.clone();
+    int model_offset = 0;
+    std::size_t last_pack = 0;
+    for (const auto& [pi, m] : found) {
+      if (pi != last_pack) {
+        model_offset = 0;
+        for (std::size_t q = 0; q < pi; ++q) model_offset += int(packs[q]->models.size());
+        last_pack = pi;
+      }
+      const auto& model = packs[pi]->models[std::size_t(m.model)];
+      const int global = (pi == 0 ? 0 : model_offset) + m.model;
+      const int obj_id = global < int(o.obj_ids.size()) ? o.obj_ids[std::size_t(global)] : global + 1;
+      const Eigen::Matrix3d r = m.camera_from_object.linear();
+      const Eigen::Vector3d t = m.camera_from_object.translation();
+      nlohmann::json line = {{"frame", frame_index},
+                             {"source", name},
+                             {"scene_id", o.scene_id},
+                             {"im_id", im_id},
+                             {"obj_id", obj_id},
+                             {"pack", pack_names[pi]},
+                             {"model", model.name},
+                             {"label", model.label},
+                             {"score", m.score},
+                             {"R", {r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2)}},
+                             {"t_m", {t.x(), t.y(), t.z()}},
+                             {"x_px", m.x},
+                             {"y_px", m.y},
+                             {"rotation_deg", m.rotation_rad * 180 / M_PI},
+                             {"view", m.view},
+                             {"time_s", seconds}};
+      std::cout << line.dump() << "\n";
+      Detection d;
+      d.scene_id = o.scene_id;
+      d.im_id = im_id;
+      d.obj_id = obj_id;
+      d.score = m.score;
+      d.R = r;
+      d.t_mm = 1000 * t;
+      d.time_s = seconds;
+      bop.push_back(d);
+      if (!overlay.empty()) DrawOverlay(&overlay, *packs[pi], m);
+      total++;
+    }
+    std::cout.flush();
+    if (!overlay.empty()) {
+      std::vector<uchar> png;
+      cv::imencode(".png", overlay, png);
+      const fs::path out = o.overlay / (fs::path(name).stem().string() + "_overlay.png");
+      WriteFileAtomic(out, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+    }
+    PF_LOG_INFO("{}: {} detections in {:.3f} s", name, found.size(), seconds);
+    frame_index++;
+  }
+  if (frame_index == 0) throw InputError(o.input + ": no frame could be read");
+  if (!o.bop.empty()) WriteBopCsv(o.bop, bop);
+  PF_LOG_INFO("match-online: {} frames, {} detections, {:.3f} s per frame", frame_index, total, total_time / frame_index);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Command c{"match-online", "find the objects of view packs in camera frames", [](CLI::App& app) {
+              auto o = std::make_shared<Options>();
+              app.add_option("--packs", o->packs, "view packs (.h5) of build-views")->required();
+              app.add_option("--calib", o->calib, "camera calibration: OpenCV FileStorage (YAML/XML) or ROS camera_info YAML")->required();
+              app.add_option("--input", o->input, "an image, a folder of images, a pattern (img_%04d.png), a video or a camera number")->required();
+              app.add_option("--bop", o->bop, "also write the detections as BOP CSV");
+              app.add_option("--overlay", o->overlay, "write each frame with the matched edges drawn over it here");
+              app.add_option("--min-score", o->search.min_score, "lowest score of a match")->capture_default_str()->check(CLI::Range(0.0, 1.0));
+              app.add_option("--greediness", o->search.greediness, "0: thorough, 1: fast")->capture_default_str()->check(CLI::Range(0.0, 1.0));
+              app.add_option("--num-matches", o->search.num_matches, "matches per model (0: all)")->capture_default_str();
+              app.add_option("--max-overlap", o->search.max_overlap, "largest overlap of two matches")->capture_default_str()->check(CLI::Range(0.0, 1.0));
+              app.add_option("--min-contrast", o->search.min_contrast, "smallest image gradient that counts")->capture_default_str();
+              app.add_option("--levels", o->search.levels, "pyramid levels (0: the pack's)")->capture_default_str();
+              app.add_option("--roll-min-deg", o->roll_min_deg, "narrow the in-plane rotation range (with --roll-max-deg)");
+              app.add_option("--roll-max-deg", o->roll_max_deg, "narrow the in-plane rotation range");
+              app.add_option("--candidates", o->search.candidates, "top-level candidates tracked down per model")->capture_default_str();
+              app.add_option("--threads", o->threads, "threads (0: all cores)")->capture_default_str();
+              app.add_option("--scene-id", o->scene_id, "scene_id written with the detections")->capture_default_str();
+              app.add_option("--obj-ids", o->obj_ids, "obj_id per model, in pack order (default: 1, 2, ...)");
+              return [o] { return Run(*o); };
+            }};
+  return RunCommandLine("match-online", "match-online: find modelled objects in camera frames", {c}, argc, argv, true);
+}

@@ -1,0 +1,351 @@
+#include "online/search/shape_search.h"
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/error.h"
+
+namespace protofind {
+
+void SearchOptions::Check() const {
+  if (!(min_score >= 0 && min_score <= 1)) throw UsageError("--min-score: must be in [0, 1]");
+  if (!(greediness >= 0 && greediness <= 1)) throw UsageError("--greediness: must be in [0, 1]");
+  if (num_matches < 0) throw UsageError("--num-matches: must be >= 0 (0: all)");
+  if (!(max_overlap >= 0 && max_overlap <= 1)) throw UsageError("--max-overlap: must be in [0, 1]");
+  if (!(min_contrast >= 0)) throw UsageError("--min-contrast: must be >= 0");
+  if (levels < 0 || levels > 10) throw UsageError("--levels: must be in [0, 10]");
+  if (roll_min_rad > roll_max_rad) throw UsageError("roll range: min is larger than max");
+  if (candidates < 1) throw UsageError("candidates: must be >= 1");
+}
+
+namespace {
+
+CameraIntrinsics LevelCamera(const CameraIntrinsics& k, int level) {
+  CameraIntrinsics c = k;
+  const double s = std::pow(0.5, level);
+  c.fx *= s;
+  c.fy *= s;
+  c.cx = (k.cx + 0.5) * s - 0.5;
+  c.cy = (k.cy + 0.5) * s - 0.5;
+  c.width = std::max(1, int(std::lround(k.width * s)));
+  c.height = std::max(1, int(std::lround(k.height * s)));
+  return c;
+}
+
+double Wrap(double a) {  // to [0, pi)
+  a = std::fmod(a, M_PI);
+  return a < 0 ? a + M_PI : a;
+}
+
+}  // namespace
+
+SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
+  nlohmann::json range = nlohmann::json::parse(pack.pose_range_json, nullptr, false);
+  try {
+    const auto& c = range.at("camera");
+    camera = {c.at("fx"), c.at("fy"), c.at("cx"), c.at("cy"), c.at("width").get<int>(), c.at("height").get<int>()};
+    roll_min_rad = range.at("roll_min_deg").get<double>() * M_PI / 180;
+    roll_max_rad = range.at("roll_max_deg").get<double>() * M_PI / 180;
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(where + ": the pack's pose range is not readable (" + e.what() + ")");
+  }
+  camera.Check(where + ": camera");
+  for (const auto& pm : pack.models) {
+    Model m;
+    m.name = pm.name;
+    m.label = pm.label;
+    for (const auto& pl : pm.levels) {
+      Level l;
+      l.level = pl.level;
+      const CameraIntrinsics k = LevelCamera(camera, pl.level);
+      for (std::size_t v = 0; v < pl.views(); ++v) {
+        View view;
+        Eigen::Matrix4d t;
+        for (int r = 0; r < 4; ++r)
+          for (int c = 0; c < 4; ++c) t(r, c) = pl.camera_from_object[16 * v + std::size_t(4 * r + c)];
+        view.camera_from_object.matrix() = t;
+        view.distance_m = pl.view_params[3 * v + 2];
+        for (std::uint64_t i = pl.feature_offsets[v]; i < pl.feature_offsets[v + 1]; ++i) {
+          const float* f = &pl.features[6 * i];
+          Feature feature{float(f[0] - k.cx), float(f[1] - k.cy), f[2], Eigen::Vector3f(f[3], f[4], f[5])};
+          view.radius_px = std::max(view.radius_px, std::hypot(feature.dx, feature.dy));
+          view.features.push_back(feature);
+        }
+        l.views.push_back(std::move(view));
+      }
+      m.levels.push_back(std::move(l));
+    }
+    // Children: the finer level's views that name a view as their parent.
+    for (std::size_t li = 0; li + 1 < m.levels.size(); ++li) {
+      const auto& parents = pm.levels[li].parent;
+      for (std::size_t v = 0; v < parents.size(); ++v) m.levels[li + 1].views[std::size_t(parents[v])].children.push_back(int(v));
+    }
+    models.push_back(std::move(m));
+  }
+}
+
+double ScoreAt(const std::vector<SearchModels::Feature>& features, const GradientLevel& level, double x, double y, double r, double scale,
+               double min_score, double greediness) {
+  const double c = std::cos(r), s = std::sin(r);
+  const int w = level.angle.cols, h = level.angle.rows;
+  const double n = double(features.size());
+  if (n == 0) return 0;
+  double sum = 0;
+  const float contrast_floor = 0;  // bins already hold the contrast test
+  (void)contrast_floor;
+  for (std::size_t j = 0; j < features.size(); ++j) {
+    const auto& f = features[j];
+    const int px = int(std::lround(x + scale * (c * f.dx - s * f.dy)));
+    const int py = int(std::lround(y + scale * (s * f.dx + c * f.dy)));
+    if (px >= 0 && py >= 0 && px < w && py < h && level.bins.at<uchar>(py, px)) {
+      sum += std::abs(std::cos(f.angle + r - level.angle.at<float>(py, px)));
+    }
+    // HALCON-style termination: safe (the rest all perfect would not reach min_score) blended
+    // with greedy (the rest scoring like those so far would not).
+    const double k = double(j + 1);
+    const double safe = min_score - 1 + k / n, greedy = min_score * k / n;
+    if (sum / n < (1 - greediness) * safe + greediness * greedy) return sum / n;
+  }
+  return sum / n;
+}
+
+namespace {
+
+// Response maps of the top level (LINE-2D): orientations spread over a 3x3 neighbourhood, then
+// per model orientation bin the best |cos| (x100) any spread orientation gives, padded by
+// `margin` zeros on every side.
+struct ResponseMaps {
+  int margin = 0, width = 0, height = 0, stride = 0;
+  std::vector<cv::Mat> maps;  // 8 of CV_8U (height + 2 margin) x (width + 2 margin)
+};
+
+ResponseMaps MakeResponseMaps(const GradientLevel& level, int margin) {
+  ResponseMaps r;
+  r.margin = margin;
+  r.width = level.bins.cols;
+  r.height = level.bins.rows;
+  cv::Mat spread = cv::Mat::zeros(level.bins.size(), CV_8U);
+  for (int y = 0; y < r.height; ++y) {
+    for (int x = 0; x < r.width; ++x) {
+      uchar b = 0;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int u = x + dx, v = y + dy;
+          if (u >= 0 && v >= 0 && u < r.width && v < r.height) b |= level.bins.at<uchar>(v, u);
+        }
+      spread.at<uchar>(y, x) = b;
+    }
+  }
+  // |cos| of 0, 22.5, 45, 67.5, 90 degrees, x kResponseScale: small enough that 16-bit sums
+  // hold thousands of features.
+  static const uchar kSimilarity[5] = {25, 23, 18, 10, 0};
+  for (int o = 0; o < kOrientationBins; ++o) {
+    uchar lut[256];
+    for (int bits = 0; bits < 256; ++bits) {
+      uchar best = 0;
+      for (int b = 0; b < kOrientationBins; ++b) {
+        if (!(bits & (1 << b))) continue;
+        const int d = std::min(std::abs(o - b), kOrientationBins - std::abs(o - b));
+        best = std::max(best, kSimilarity[d]);
+      }
+      lut[bits] = best;
+    }
+    cv::Mat m = cv::Mat::zeros(r.height + 2 * margin, r.width + 2 * margin, CV_8U);
+    for (int y = 0; y < r.height; ++y) {
+      const uchar* s = spread.ptr<uchar>(y);
+      uchar* d = m.ptr<uchar>(y + margin) + margin;
+      for (int x = 0; x < r.width; ++x) d[x] = lut[s[x]];
+    }
+    r.maps.push_back(m);
+  }
+  r.stride = r.width + 2 * margin;
+  return r;
+}
+
+constexpr double kResponseScale = 25.0;
+
+struct Candidate {
+  double score = 0;
+  int view = 0;
+  double x = 0, y = 0, r = 0;
+};
+
+// Tracks a candidate from the top stored level down to the full image.
+Candidate Track(const SearchModels::Model& m, const std::vector<GradientLevel>& pyramid, Candidate c, const SearchOptions& o) {
+  const int finest = m.levels.front().level;
+  // Down the stored levels, through the view hierarchy.
+  for (int li = int(m.levels.size()) - 2; li >= 0; --li) {
+    const auto& level = m.levels[std::size_t(li)];
+    const auto& parent = m.levels[std::size_t(li + 1)].views[std::size_t(c.view)];
+    const GradientLevel& g = pyramid[std::size_t(level.level)];
+    const double x0 = 2 * c.x + 0.5, y0 = 2 * c.y + 0.5;
+    Candidate best = c;
+    best.score = -1;
+    std::vector<int> views = parent.children;
+    for (int v : views) {
+      const auto& view = level.views[std::size_t(v)];
+      const double step = 1.0 / std::max(2.0f, view.radius_px);
+      for (int k = -1; k <= 1; ++k) {
+        const double r = c.r + k * step;
+        for (int dy = -2; dy <= 2; ++dy)
+          for (int dx = -2; dx <= 2; ++dx) {
+            const double s = ScoreAt(view.features, g, x0 + dx, y0 + dy, r, 1.0, o.min_score * 0.9, o.greediness);
+            if (s > best.score) best = {s, v, x0 + dx, y0 + dy, r};
+          }
+      }
+    }
+    if (best.score < 0) return {-1, 0, 0, 0, 0};  // a view with no children: the hierarchy ends
+    c = best;
+  }
+  // Below the finest stored level: that view's features, scaled up.
+  const auto& view = m.levels.front().views[std::size_t(c.view)];
+  for (int l = finest - 1; l >= 0; --l) {
+    const GradientLevel& g = pyramid[std::size_t(l)];
+    const double scale = std::pow(2.0, finest - l);
+    const double x0 = 2 * c.x + 0.5, y0 = 2 * c.y + 0.5;
+    const double step = 1.0 / std::max(2.0, view.radius_px * scale);
+    Candidate best = c;
+    best.score = -1;
+    for (int k = -1; k <= 1; ++k)
+      for (int dy = -2; dy <= 2; ++dy)
+        for (int dx = -2; dx <= 2; ++dx) {
+          const double s = ScoreAt(view.features, g, x0 + dx, y0 + dy, c.r + k * step, scale, o.min_score * 0.9, o.greediness);
+          if (s > best.score) best = {s, c.view, x0 + dx, y0 + dy, c.r + k * step};
+        }
+    c = best;
+  }
+  return c;
+}
+
+}  // namespace
+
+std::vector<Match> Search(const SearchModels& models, const std::vector<GradientLevel>& pyramid, const SearchOptions& o) {
+  o.Check();
+  std::vector<Match> out;
+  const double roll_lo = (o.roll_min_rad != 0 || o.roll_max_rad != 0) ? o.roll_min_rad : models.roll_min_rad;
+  const double roll_hi = (o.roll_min_rad != 0 || o.roll_max_rad != 0) ? o.roll_max_rad : models.roll_max_rad;
+  for (std::size_t mi = 0; mi < models.models.size(); ++mi) {
+    const auto& m = models.models[mi];
+    const auto& top = m.levels.back();
+    if (std::size_t(top.level) >= pyramid.size()) {
+      throw InputError("search: the image is too small for the pack's pyramid level " + std::to_string(top.level));
+    }
+    const GradientLevel& g = pyramid[std::size_t(top.level)];
+    float radius = 0;
+    for (const auto& v : top.views) radius = std::max(radius, v.radius_px);
+    const ResponseMaps maps = MakeResponseMaps(g, int(std::ceil(radius)) + 2);
+    const int w = maps.width, h = maps.height;
+    // The top-level scan: every view, every rotation step, every position.
+    std::vector<std::vector<Candidate>> per_view(top.views.size());
+    tbb::parallel_for(std::size_t(0), top.views.size(), [&](std::size_t vi) {
+      const auto& view = top.views[vi];
+      const std::size_t n = view.features.size();
+      if (n == 0 || n > 2600) return;  // 16-bit sums; no view of a pyramid's top has that many
+      std::vector<std::uint16_t> score(std::size_t(w * h));
+      const double step = 1.0 / std::max(2.0f, view.radius_px);
+      const int steps = std::max(1, int(std::ceil((roll_hi - roll_lo) / step - 1e-9)) + 1);
+      const int threshold = int(std::ceil(0.85 * o.min_score * kResponseScale * double(n)));
+      std::vector<Candidate> found;
+      for (int k = 0; k < steps; ++k) {
+        const double r = steps == 1 ? 0.5 * (roll_lo + roll_hi) : roll_lo + (roll_hi - roll_lo) * k / (steps - 1);
+        const double c = std::cos(r), s = std::sin(r);
+        std::fill(score.begin(), score.end(), 0);
+        for (const auto& f : view.features) {
+          const int dx = int(std::lround(c * f.dx - s * f.dy)), dy = int(std::lround(s * f.dx + c * f.dy));
+          const cv::Mat& map = maps.maps[std::size_t(OrientationBin(Wrap(f.angle + r)))];
+          for (int y = 0; y < h; ++y) {
+            const uchar* __restrict src = map.ptr<uchar>(y + maps.margin + dy) + maps.margin + dx;
+            std::uint16_t* __restrict dst = score.data() + std::size_t(y * w);
+            for (int x = 0; x < w; ++x) dst[x] = std::uint16_t(dst[x] + src[x]);
+          }
+        }
+        for (int y = 0; y < h; ++y) {
+          for (int x = 0; x < w; ++x) {
+            const int v = score[std::size_t(y * w + x)];
+            if (v < threshold) continue;
+            bool peak = true;
+            for (int dy = -1; dy <= 1 && peak; ++dy)
+              for (int dx = -1; dx <= 1 && peak; ++dx) {
+                const int u = x + dx, q = y + dy;
+                if ((dx || dy) && u >= 0 && q >= 0 && u < w && q < h) {
+                  const int other = score[std::size_t(q * w + u)];
+                  peak = other < v || (other == v && (q > y || (q == y && u > x)));
+                }
+              }
+            if (peak) found.push_back({v / (kResponseScale * double(n)), int(vi), double(x), double(y), r});
+          }
+        }
+      }
+      per_view[vi] = std::move(found);
+    });
+    std::vector<Candidate> all;
+    for (const auto& f : per_view) all.insert(all.end(), f.begin(), f.end());
+    std::stable_sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
+    // A few per place: candidates near a stronger one (a quarter of the view's size) are the same object.
+    std::vector<Candidate> kept;
+    for (const auto& c : all) {
+      bool near = false;
+      for (const auto& k : kept) {
+        const double r = 0.25 * std::max(4.0f, top.views[std::size_t(k.view)].radius_px);
+        near = near || std::hypot(c.x - k.x, c.y - k.y) < r;
+      }
+      if (near) continue;
+      kept.push_back(c);
+      if (int(kept.size()) >= o.candidates) break;
+    }
+    std::vector<Candidate> tracked(kept.size());
+    tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) { tracked[i] = Track(m, pyramid, kept[i], o); });
+    std::vector<Match> matches;
+    const CameraIntrinsics& k = models.camera;
+    for (const auto& c : tracked) {
+      if (c.score < o.min_score) continue;
+      const auto& view = m.levels.front().views[std::size_t(c.view)];
+      Match match;
+      match.model = int(mi);
+      match.view = c.view;
+      match.score = c.score;
+      match.x = c.x;
+      match.y = c.y;
+      match.rotation_rad = c.r;
+      // The view looks at the object centre; turn the camera so that the centre falls on the
+      // matched pixel, after rolling it by the matched rotation.
+      const Eigen::Vector3d n = Eigen::Vector3d((c.x - k.cx) / k.fx, (c.y - k.cy) / k.fy, 1.0).normalized();
+      const Eigen::Matrix3d to_pixel = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), n).toRotationMatrix();
+      Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+      turn.linear() = to_pixel * Eigen::AngleAxisd(c.r, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      match.camera_from_object = turn * view.camera_from_object;
+      const double scale = std::pow(2.0, m.levels.front().level);
+      double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+      const double cr = std::cos(c.r), sr = std::sin(c.r);
+      for (const auto& f : view.features) {
+        const double px = c.x + scale * (cr * f.dx - sr * f.dy), py = c.y + scale * (sr * f.dx + cr * f.dy);
+        x0 = std::min(x0, px);
+        y0 = std::min(y0, py);
+        x1 = std::max(x1, px);
+        y1 = std::max(y1, py);
+      }
+      match.box = cv::Rect2d(x0, y0, std::max(1.0, x1 - x0), std::max(1.0, y1 - y0));
+      matches.push_back(match);
+    }
+    std::stable_sort(matches.begin(), matches.end(), [](const Match& a, const Match& b) { return a.score > b.score; });
+    std::vector<Match> final_matches;
+    for (const auto& mt : matches) {
+      bool overlaps = false;
+      for (const auto& f : final_matches) {
+        const double inter = (mt.box & f.box).area();
+        overlaps = overlaps || inter / (mt.box.area() + f.box.area() - inter) > o.max_overlap;
+      }
+      if (overlaps) continue;
+      final_matches.push_back(mt);
+      if (o.num_matches > 0 && int(final_matches.size()) >= o.num_matches) break;
+    }
+    out.insert(out.end(), final_matches.begin(), final_matches.end());
+  }
+  return out;
+}
+
+}  // namespace protofind

@@ -1,0 +1,90 @@
+#pragma once
+// Pyramid shape-based search of view packs in a camera frame (Ulrich et al., "Combining
+// scale-space and similarity-based aspect graphs for fast 3D object recognition", PAMI 2012;
+// Steger's similarity measure; the top-level scan with quantised orientations and spread
+// response maps of Hinterstoisser et al., "Gradient response maps for real-time detection of
+// textureless objects", PAMI 2012).
+//
+// The score of a view at an image position and in-plane rotation is the mean, over the view's
+// edge features, of |cos| of the angle between the model's and the image's gradient direction
+// (polarity ignored; image gradients under the contrast threshold count 0). Every view of the
+// top level is scanned at every position and every rotation step of the pack's roll range with
+// response maps; each candidate is then tracked down the pyramid through the view hierarchy
+// (children of the view, neighbouring rotations, a few pixels around) to the finest stored level,
+// and below it with that view's features scaled, down to the full image.
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+#include "common/camera.h"
+#include "formats/view_pack.h"
+#include "online/search/gradient_pyramid.h"
+
+namespace protofind {
+
+struct SearchOptions {
+  double min_score = 0.7;     // [0, 1]
+  double greediness = 0.8;    // [0, 1]: 0 scores every feature; 1 stops as soon as the score can no longer be reached, betting on the rest
+  int num_matches = 1;        // per model; 0: all above min_score
+  double max_overlap = 0.5;   // bounding-box IoU above which the weaker of two matches is dropped
+  float min_contrast = 10.f;  // image gradient magnitude under which a pixel has no direction
+  int levels = 0;             // pyramid levels to use; 0: those of the pack
+  double roll_min_rad = 0, roll_max_rad = 0;  // narrowing of the pack's roll range; both 0: the pack's
+  int candidates = 64;        // top-level candidates tracked down, per model
+  void Check() const;
+};
+
+// A view pack prepared for searching: per model and stored level, the views with their features
+// relative to the projected object centre.
+class SearchModels {
+ public:
+  // InputError when the pack's content does not make sense for searching.
+  explicit SearchModels(const ViewPack& pack, const std::string& where);
+  struct Feature {
+    float dx, dy;        // level pixels, relative to the object centre's projection
+    float angle;         // [0, pi)
+    Eigen::Vector3f point_m;  // object frame
+  };
+  struct View {
+    Eigen::Isometry3d camera_from_object;  // looking at the object centre, roll 0
+    double distance_m = 0;
+    std::vector<Feature> features;
+    std::vector<int> children;  // on the next finer stored level
+    float radius_px = 0;        // largest feature offset
+  };
+  struct Level {
+    int level = 0;
+    std::vector<View> views;
+  };
+  struct Model {
+    std::string name, label;
+    std::vector<Level> levels;  // finest first
+  };
+  std::vector<Model> models;
+  CameraIntrinsics camera;
+  double roll_min_rad = 0, roll_max_rad = 0;
+};
+
+struct Match {
+  int model = 0;                 // index into SearchModels::models
+  int view = 0;                  // on the finest stored level
+  double score = 0;
+  double x = 0, y = 0;           // the object centre's projection, full-resolution pixels
+  double rotation_rad = 0;       // in-plane, image x towards y
+  Eigen::Isometry3d camera_from_object = Eigen::Isometry3d::Identity();  // metres
+  cv::Rect2d box;                // of the matched features, full-resolution pixels
+};
+
+// All matches of all models in one frame, strongest first per model. Deterministic for any
+// thread count.
+std::vector<Match> Search(const SearchModels& models, const std::vector<GradientLevel>& pyramid, const SearchOptions& options);
+
+// Steger's score of a feature set placed at (x, y) with rotation r on one gradient level; with
+// `scale` multiplying the feature offsets. Stops early by `greediness` once `min_score` is out
+// of reach, returning the partial score.
+double ScoreAt(const std::vector<SearchModels::Feature>& features, const GradientLevel& level, double x, double y, double r, double scale,
+               double min_score, double greediness);
+
+}  // namespace protofind
