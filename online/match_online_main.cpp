@@ -105,9 +105,12 @@ void CheckCamera(const CameraIntrinsics& pack, const CameraIntrinsics& calib, co
 void DrawOverlay(cv::Mat* image, const SearchModels& models, const Match& m) {
   const auto& model = models.models[std::size_t(m.model)];
   const auto& view = model.levels.front().views[std::size_t(m.view)];
-  const double scale = std::pow(2.0, model.levels.front().level), c = std::cos(m.rotation_rad), s = std::sin(m.rotation_rad);
+  const double scale = std::pow(2.0, model.levels.front().level);
+  const CameraIntrinsics& k = models.camera;
+  const Eigen::Matrix3d r = PlacementRotation(k, m.x, m.y, m.rotation_rad);
   for (const auto& f : view.features) {
-    const cv::Point2d p(m.x + scale * (c * f.dx - s * f.dy), m.y + scale * (s * f.dx + c * f.dy));
+    const Eigen::Vector3d q = r * Eigen::Vector3d(scale * f.dx / k.fx, scale * f.dy / k.fy, 1.0);
+    const cv::Point2d p(k.fx * q.x() / q.z() + k.cx, k.fy * q.y() / q.z() + k.cy);
     cv::circle(*image, p, std::max(1, int(scale / 2)), {40, 230, 40}, cv::FILLED, cv::LINE_AA);
   }
   cv::rectangle(*image, m.box, {0, 200, 255}, 1);

@@ -88,26 +88,34 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
   }
 }
 
-double ScoreAt(const std::vector<SearchModels::Feature>& features, const GradientLevel& level, double x, double y, double r, double scale,
-               double min_score, double greediness) {
-  const double c = std::cos(r), s = std::sin(r);
+Eigen::Matrix3d PlacementRotation(const CameraIntrinsics& k, double x, double y, double r) {
+  const Eigen::Vector3d n = Eigen::Vector3d((x - k.cx) / k.fx, (y - k.cy) / k.fy, 1.0).normalized();
+  return Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), n).toRotationMatrix() *
+         Eigen::AngleAxisd(r, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+
+double ScoreAt(const std::vector<SearchModels::Feature>& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y,
+               double r, double scale, double min_score, double greediness) {
+  // The view looks at the object centre; a match elsewhere is the same view seen by a camera
+  // turned towards (x, y) and rolled by r: features move by that rotation's homography, which
+  // keeps the perspective of off-centre objects right.
+  const Eigen::Matrix3d R = PlacementRotation(k, x, y, r);
   const int w = level.angle.cols, h = level.angle.rows;
   const double n = double(features.size());
   if (n == 0) return 0;
   double sum = 0;
-  const float contrast_floor = 0;  // bins already hold the contrast test
-  (void)contrast_floor;
   for (std::size_t j = 0; j < features.size(); ++j) {
     const auto& f = features[j];
-    const int px = int(std::lround(x + scale * (c * f.dx - s * f.dy)));
-    const int py = int(std::lround(y + scale * (s * f.dx + c * f.dy)));
+    const Eigen::Vector3d q = R * Eigen::Vector3d(scale * f.dx / k.fx, scale * f.dy / k.fy, 1.0);
+    const int px = int(std::lround(k.fx * q.x() / q.z() + k.cx));
+    const int py = int(std::lround(k.fy * q.y() / q.z() + k.cy));
     if (px >= 0 && py >= 0 && px < w && py < h && level.bins.at<uchar>(py, px)) {
       sum += std::abs(std::cos(f.angle + r - level.angle.at<float>(py, px)));
     }
     // HALCON-style termination: safe (the rest all perfect would not reach min_score) blended
     // with greedy (the rest scoring like those so far would not).
-    const double k = double(j + 1);
-    const double safe = min_score - 1 + k / n, greedy = min_score * k / n;
+    const double done = double(j + 1);
+    const double safe = min_score - 1 + done / n, greedy = min_score * done / n;
     if (sum / n < (1 - greediness) * safe + greediness * greedy) return sum / n;
   }
   return sum / n;
@@ -175,25 +183,27 @@ struct Candidate {
 };
 
 // Tracks a candidate from the top stored level down to the full image.
-Candidate Track(const SearchModels::Model& m, const std::vector<GradientLevel>& pyramid, Candidate c, const SearchOptions& o) {
+Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, const std::vector<GradientLevel>& pyramid, Candidate c,
+                const SearchOptions& o) {
   const int finest = m.levels.front().level;
   // Down the stored levels, through the view hierarchy.
   for (int li = int(m.levels.size()) - 2; li >= 0; --li) {
     const auto& level = m.levels[std::size_t(li)];
     const auto& parent = m.levels[std::size_t(li + 1)].views[std::size_t(c.view)];
     const GradientLevel& g = pyramid[std::size_t(level.level)];
-    const double x0 = 2 * c.x + 0.5, y0 = 2 * c.y + 0.5;
+    const CameraIntrinsics k = LevelCamera(camera, level.level);
+    const double x0 = std::round(2 * c.x + 0.5), y0 = std::round(2 * c.y + 0.5);
     Candidate best = c;
     best.score = -1;
     std::vector<int> views = parent.children;
     for (int v : views) {
       const auto& view = level.views[std::size_t(v)];
       const double step = 1.0 / std::max(2.0f, view.radius_px);
-      for (int k = -1; k <= 1; ++k) {
-        const double r = c.r + k * step;
+      for (int t = -1; t <= 1; ++t) {
+        const double r = c.r + t * step;
         for (int dy = -2; dy <= 2; ++dy)
           for (int dx = -2; dx <= 2; ++dx) {
-            const double s = ScoreAt(view.features, g, x0 + dx, y0 + dy, r, 1.0, o.min_score * 0.9, o.greediness);
+            const double s = ScoreAt(view.features, g, k, x0 + dx, y0 + dy, r, 1.0, o.min_score * 0.9, o.greediness);
             if (s > best.score) best = {s, v, x0 + dx, y0 + dy, r};
           }
       }
@@ -201,23 +211,27 @@ Candidate Track(const SearchModels::Model& m, const std::vector<GradientLevel>& 
     if (best.score < 0) return {-1, 0, 0, 0, 0};  // a view with no children: the hierarchy ends
     c = best;
   }
-  // Below the finest stored level: that view's features, scaled up.
+  // Below the finest stored level: that view's features, scaled up, place the match more
+  // finely; its score stays the one of the finest stored level, where the features belong.
+  const double stored_score = c.score;
   const auto& view = m.levels.front().views[std::size_t(c.view)];
   for (int l = finest - 1; l >= 0; --l) {
     const GradientLevel& g = pyramid[std::size_t(l)];
+    const CameraIntrinsics k = LevelCamera(camera, l);
     const double scale = std::pow(2.0, finest - l);
-    const double x0 = 2 * c.x + 0.5, y0 = 2 * c.y + 0.5;
+    const double x0 = std::round(2 * c.x + 0.5), y0 = std::round(2 * c.y + 0.5);
     const double step = 1.0 / std::max(2.0, view.radius_px * scale);
     Candidate best = c;
     best.score = -1;
-    for (int k = -1; k <= 1; ++k)
+    for (int t = -1; t <= 1; ++t)
       for (int dy = -2; dy <= 2; ++dy)
         for (int dx = -2; dx <= 2; ++dx) {
-          const double s = ScoreAt(view.features, g, x0 + dx, y0 + dy, c.r + k * step, scale, o.min_score * 0.9, o.greediness);
-          if (s > best.score) best = {s, c.view, x0 + dx, y0 + dy, c.r + k * step};
+          const double s = ScoreAt(view.features, g, k, x0 + dx, y0 + dy, c.r + t * step, scale, o.min_score * 0.9, o.greediness);
+          if (s > best.score) best = {s, c.view, x0 + dx, y0 + dy, c.r + t * step};
         }
     c = best;
   }
+  c.score = stored_score;
   return c;
 }
 
@@ -285,20 +299,23 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     std::vector<Candidate> all;
     for (const auto& f : per_view) all.insert(all.end(), f.begin(), f.end());
     std::stable_sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
-    // A few per place: candidates near a stronger one (a quarter of the view's size) are the same object.
+    // A few per place: the top level cannot tell views that differ in small parts (a handle)
+    // apart, so up to kPerPlace candidates near each other (a quarter of the view's size) go
+    // down the pyramid, where the finer levels decide.
+    constexpr int kPerPlace = 8;
     std::vector<Candidate> kept;
     for (const auto& c : all) {
-      bool near = false;
+      int near = 0;
       for (const auto& k : kept) {
         const double r = 0.25 * std::max(4.0f, top.views[std::size_t(k.view)].radius_px);
-        near = near || std::hypot(c.x - k.x, c.y - k.y) < r;
+        near += std::hypot(c.x - k.x, c.y - k.y) < r;
       }
-      if (near) continue;
+      if (near >= kPerPlace) continue;
       kept.push_back(c);
       if (int(kept.size()) >= o.candidates) break;
     }
     std::vector<Candidate> tracked(kept.size());
-    tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) { tracked[i] = Track(m, pyramid, kept[i], o); });
+    tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) { tracked[i] = Track(m, models.camera, pyramid, kept[i], o); });
     std::vector<Match> matches;
     const CameraIntrinsics& k = models.camera;
     for (const auto& c : tracked) {
@@ -313,16 +330,14 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       match.rotation_rad = c.r;
       // The view looks at the object centre; turn the camera so that the centre falls on the
       // matched pixel, after rolling it by the matched rotation.
-      const Eigen::Vector3d n = Eigen::Vector3d((c.x - k.cx) / k.fx, (c.y - k.cy) / k.fy, 1.0).normalized();
-      const Eigen::Matrix3d to_pixel = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), n).toRotationMatrix();
       Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
-      turn.linear() = to_pixel * Eigen::AngleAxisd(c.r, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      turn.linear() = PlacementRotation(k, c.x, c.y, c.r);
       match.camera_from_object = turn * view.camera_from_object;
       const double scale = std::pow(2.0, m.levels.front().level);
       double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
-      const double cr = std::cos(c.r), sr = std::sin(c.r);
       for (const auto& f : view.features) {
-        const double px = c.x + scale * (cr * f.dx - sr * f.dy), py = c.y + scale * (sr * f.dx + cr * f.dy);
+        const Eigen::Vector3d q = turn.linear() * Eigen::Vector3d(scale * f.dx / k.fx, scale * f.dy / k.fy, 1.0);
+        const double px = k.fx * q.x() / q.z() + k.cx, py = k.fy * q.y() / q.z() + k.cy;
         x0 = std::min(x0, px);
         y0 = std::min(y0, py);
         x1 = std::max(x1, px);

@@ -81,10 +81,14 @@ struct Match {
 // thread count.
 std::vector<Match> Search(const SearchModels& models, const std::vector<GradientLevel>& pyramid, const SearchOptions& options);
 
-// Steger's score of a feature set placed at (x, y) with rotation r on one gradient level; with
-// `scale` multiplying the feature offsets. Stops early by `greediness` once `min_score` is out
-// of reach, returning the partial score.
-double ScoreAt(const std::vector<SearchModels::Feature>& features, const GradientLevel& level, double x, double y, double r, double scale,
-               double min_score, double greediness);
+// The camera rotation that moves a view's object centre from the principal point to (x, y) and
+// rolls it by r (camera `k` of the level the pixel is on).
+Eigen::Matrix3d PlacementRotation(const CameraIntrinsics& k, double x, double y, double r);
+
+// Steger's score of a view's features placed with their centre at (x, y) and rotation r on one
+// gradient level (camera `k`), with `scale` multiplying the feature offsets. Stops early by
+// `greediness` once `min_score` is out of reach, returning the partial score.
+double ScoreAt(const std::vector<SearchModels::Feature>& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y,
+               double r, double scale, double min_score, double greediness);
 
 }  // namespace protofind

@@ -1,0 +1,149 @@
+// The matcher on frames rendered from known poses. The test links the offline libraries to make
+// its data (a pack and rendered frames); the matcher itself links none of them.
+#include "online/search/shape_search.h"
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "common/files.h"
+#include "common/random.h"
+#include "formats/mesh_io.h"
+#include "formats/pose_range_io.h"
+#include "formats/view_pack.h"
+#include "offline/database/kitchen.h"
+#include "offline/scenes/scene_renderer.h"
+#include "offline/views/build_views.h"
+#include "test_util.h"
+
+namespace protofind {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A teapot (no symmetry) and its pack over a small pose range, built once.
+struct Fixture {
+  testing::TempDir dir;
+  Mesh mesh;
+  ViewPack pack;
+  PoseRange range;
+  Fixture() {
+    Rng rng(21);
+    mesh = kitchen::Build("teapot", rng, 3);
+    WriteMesh(dir / "teapot.ply", mesh);
+    mesh = LoadMesh(dir / "teapot.ply").mesh;  // as build-views sees it
+    const nlohmann::json manifest = {{"format", "protofind-models"}, {"format_version", 1}, {"label", "teapot"},
+                                     {"models", {{{"uid", "t"}, {"name", "teapot"}, {"file", "teapot.ply"}}}}};
+    WriteFileAtomic(dir / "manifest.json", manifest.dump());
+    range.longitude_min_rad = -0.6;
+    range.longitude_max_rad = 0.6;
+    range.latitude_min_rad = 0.3;
+    range.latitude_max_rad = 0.7;
+    range.roll_min_rad = -0.3;
+    range.roll_max_rad = 0.3;
+    range.distance_min_m = 0.45;
+    range.distance_max_m = 0.6;
+    range.camera = {500, 500, 319.5, 239.5, 640, 480};
+    WritePoseRange(dir / "range.json", range);
+    BuildViewsOptions o;
+    o.models = dir / "manifest.json";
+    o.pose_range = dir / "range.json";
+    o.out = dir / "teapot.h5";
+    o.levels = 4;
+    o.finest_level = 2;
+    o.max_views_per_level = 100000;
+    BuildViews(o, "test");
+    pack = ReadViewPack(o.out);
+  }
+  // A clean grey frame of the teapot at `camera_from_object` on a plain background.
+  cv::Mat Frame(const Eigen::Isometry3d& camera_from_object) const {
+    SceneObject o;
+    o.mesh = mesh;
+    o.albedo = {0.8f, 0.8f, 0.8f};
+    std::vector<SceneObject> objects = {o};
+    const RenderedImages r = SceneRenderer(std::move(objects)).Render(camera_from_object, range.camera, {{Eigen::Vector3d(0.3, -0.5, 1), 0.8}});
+    cv::Mat out;
+    r.colour.convertTo(out, CV_8UC3, 255.0);
+    return out;
+  }
+};
+
+Fixture& Shared() {
+  static Fixture f;
+  return f;
+}
+
+TEST(ShapeSearch, FindsTheViewPixelAndRotationItWasRenderedFrom) {
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = f.pack.models[0].levels[0];
+  ASSERT_EQ(finest.level, 2);
+  for (std::size_t v : {std::size_t(3), finest.views() / 2, finest.views() - 5}) {
+    Eigen::Matrix4d t;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) t(r, c) = finest.camera_from_object[16 * v + std::size_t(4 * r + c)];
+    Eigen::Isometry3d view;
+    view.matrix() = t;
+    // Rolled by 0.2 rad and moved so that the object centre lands at (250, 200).
+    const double roll = 0.2;
+    const Eigen::Vector3d n = Eigen::Vector3d((250 - 319.5) / 500.0, (200 - 239.5) / 500.0, 1).normalized();
+    Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+    turn.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), n).toRotationMatrix() *
+                    Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Isometry3d truth = turn * view;
+    const auto pyramid = BuildGradientPyramid(f.Frame(truth), {4, 10.f});
+    SearchOptions o;
+    o.min_score = 0.6;
+    const auto matches = Search(models, pyramid, o);
+    ASSERT_EQ(matches.size(), 1u) << "view " << v;
+    const Match& m = matches[0];
+    // Before the least-squares refinement (the next stage of the matcher): the 2D search alone
+    // places the object within a few pixels and its distance within a distance shell.
+    EXPECT_GT(m.score, 0.65) << "view " << v;
+    EXPECT_NEAR(m.x, 250, 3.5) << "view " << v;
+    EXPECT_NEAR(m.y, 200, 3.5) << "view " << v;
+    EXPECT_NEAR(m.rotation_rad, roll, 0.05) << "view " << v;
+    // The pose: rotation within a few degrees (a neighbouring view may fit as well), position
+    // within 4% of the distance.
+    const double angle = Eigen::AngleAxisd(m.camera_from_object.linear().transpose() * truth.linear()).angle() * 180 / M_PI;
+    EXPECT_LT(angle, 4.0) << "view " << v << " matched view " << m.view;
+    EXPECT_LT((m.camera_from_object.translation() - truth.translation()).norm(), 0.04 * truth.translation().norm()) << "view " << v;
+  }
+}
+
+TEST(ShapeSearch, SameMatchesForAnyThreadCountAndNothingOnAnEmptyFrame) {
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = f.pack.models[0].levels[0];
+  Eigen::Isometry3d view;
+  Eigen::Matrix4d t;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) t(r, c) = finest.camera_from_object[16 * 7 + std::size_t(4 * r + c)];
+  view.matrix() = t;
+  const auto pyramid = BuildGradientPyramid(f.Frame(view), {4, 10.f});
+  SearchOptions o;
+  o.num_matches = 0;
+  o.min_score = 0.5;
+  std::vector<Match> one, two;
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+    one = Search(models, pyramid, o);
+  }
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
+    two = Search(models, pyramid, o);
+  }
+  ASSERT_EQ(one.size(), two.size());
+  ASSERT_FALSE(one.empty());
+  for (std::size_t i = 0; i < one.size(); ++i) {
+    EXPECT_EQ(one[i].view, two[i].view);
+    EXPECT_EQ(one[i].score, two[i].score);
+    EXPECT_EQ(one[i].x, two[i].x);
+  }
+  const cv::Mat empty(480, 640, CV_8UC3, cv::Scalar(90, 90, 90));
+  EXPECT_TRUE(Search(models, BuildGradientPyramid(empty, {4, 10.f}), o).empty());
+}
+
+}  // namespace
+}  // namespace protofind
