@@ -1,0 +1,122 @@
+// match-online as a program: a generated model through build-views and render-scenes, then
+// matched and evaluated; and every bad-input path giving a clear message and exit code.
+#include <gtest/gtest.h>
+
+#include <opencv2/core/persistence.hpp>
+
+#include "common/files.h"
+#include "common/json_file.h"
+#include "common/random.h"
+#include "formats/mesh_io.h"
+#include "offline/database/kitchen.h"
+#include "test_util.h"
+
+namespace protofind {
+namespace {
+
+namespace fs = std::filesystem;
+
+const char* kRange = R"(longitude_min_deg: -60
+longitude_max_deg: 60
+latitude_min_deg: 25
+latitude_max_deg: 50
+roll_min_deg: -5
+roll_max_deg: 5
+distance_min_m: 0.45
+distance_max_m: 0.6
+camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5, width: 640, height: 480}
+)";
+
+struct Data {
+  testing::TempDir dir;
+  std::string pf = testing::Protofind() + " --log-level warn ";
+  std::string mo = std::string(MATCH_ONLINE_BIN) + " --log-level warn ";
+  Data() {
+    Rng rng(4);
+    WriteMesh(dir / "pitcher.ply", kitchen::Build("pitcher", rng, 3));
+    const nlohmann::json manifest = {{"format", "protofind-models"}, {"format_version", 1}, {"label", "pitcher"},
+                                     {"models", {{{"uid", "p"}, {"name", "pitcher"}, {"file", "pitcher.ply"}}}}};
+    WriteFileAtomic(dir / "manifest.json", manifest.dump());
+    WriteFileAtomic(dir / "range.yaml", kRange);
+    auto r = testing::RunCommand(pf + "build-views --models " + (dir / "manifest.json").string() + " --pose-range " + (dir / "range.yaml").string() +
+                                 " --out " + (dir / "pack.h5").string() + " --finest-level 2 --max-views-per-level 20000");
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    r = testing::RunCommand(pf + "render-scenes --models " + (dir / "manifest.json").string() + " --pose-range " + (dir / "range.yaml").string() +
+                            " --out " + (dir / "bop").string() + " --frames 4 --clutter 2 --scale-range 1 1 --max-offset 0.15");
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+  }
+  std::string Args(const std::string& pack, const std::string& calib, const std::string& input) const {
+    return mo + "--packs " + pack + " --calib " + calib + " --input " + input;
+  }
+};
+
+// Built once for both tests.
+Data& Shared() {
+  static Data d;
+  return d;
+}
+
+TEST(MatchOnline, FindsRenderedObjectsAndWritesJsonLinesBopAndOverlays) {
+  Data& d = Shared();
+  const std::string images = (d.dir / "bop/test/000001/rgb").string();
+  const auto r = testing::RunCommand(d.Args((d.dir / "pack.h5").string(), (d.dir / "bop/calibration/camera.yml").string(), images) + " --bop " +
+                                     (d.dir / "det.csv").string() + " --overlay " + (d.dir / "overlay").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  int lines = 0;
+  std::istringstream in(r.output);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] != '{') continue;
+    const auto j = nlohmann::json::parse(line);
+    EXPECT_EQ(j["label"], "pitcher");
+    EXPECT_EQ(j["R"].size(), 9u);
+    EXPECT_GT(j["t_m"][2].get<double>(), 0.3);
+    lines++;
+  }
+  EXPECT_GE(lines, 3) << r.output;
+  EXPECT_TRUE(fs::exists(d.dir / "overlay/000000_overlay.png"));
+  const auto e = testing::RunCommand(d.pf + "eval --gt " + (d.dir / "bop").string() + " --detections " + (d.dir / "det.csv").string() + " --json " +
+                                     (d.dir / "eval.json").string());
+  ASSERT_EQ(e.exit_code, 0) << e.output;
+  const auto report = ReadJsonFile(d.dir / "eval.json");
+  // Before refinement the pose is coarse; the object must be found where it is in the image.
+  EXPECT_GE(report["overall"]["ar_mspd"].get<double>(), 0.3) << e.output;
+}
+
+TEST(MatchOnline, BadInputGivesClearMessages) {
+  Data& d = Shared();
+  const std::string pack = (d.dir / "pack.h5").string(), calib = (d.dir / "bop/calibration/camera.yml").string();
+  const std::string image = (d.dir / "bop/test/000001/rgb/000000.png").string();
+  auto expect = [&](const std::string& args, int code, const std::string& needle) {
+    const auto r = testing::RunCommand(args);
+    EXPECT_EQ(r.exit_code, code) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(needle), std::string::npos) << args << "\n" << r.output;
+  };
+  // A damaged pack.
+  std::string bytes = ReadFileBytes(pack);
+  WriteFileAtomic(d.dir / "cut.h5", bytes.substr(0, bytes.size() / 3));
+  expect(d.Args((d.dir / "cut.h5").string(), calib, image), 3, "cut.h5");
+  // A calibration for another camera, and one missing its matrix.
+  {
+    cv::FileStorage fs((d.dir / "other.yml").string(), cv::FileStorage::WRITE);
+    fs << "image_width" << 640 << "image_height" << 480 << "camera_matrix" << (cv::Mat_<double>(3, 3) << 600, 0, 320, 0, 600, 240, 0, 0, 1);
+  }
+  expect(d.Args(pack, (d.dir / "other.yml").string(), image), 3, "rebuild the pack for this camera");
+  WriteFileAtomic(d.dir / "empty.yml", "%YAML:1.0\nimage_width: 640\n");
+  expect(d.Args(pack, (d.dir / "empty.yml").string(), image), 3, "no camera matrix");
+  WriteFileAtomic(d.dir / "ros.yaml", "image_width: 640\nimage_height: 480\ncamera_matrix: {rows: 3, cols: 3, data: [525, 0, 319.5, 0, 525]}\n");
+  expect(d.Args(pack, (d.dir / "ros.yaml").string(), image), 3, "camera_matrix.data");
+  // A ROS camera_info file that is right works.
+  WriteFileAtomic(d.dir / "ros_ok.yaml",
+                  "image_width: 640\nimage_height: 480\ncamera_name: head\ncamera_matrix: {rows: 3, cols: 3, data: [525, 0, 319.5, 0, 525, 239.5, 0, 0, 1]}\n"
+                  "distortion_model: plumb_bob\ndistortion_coefficients: {rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}\n");
+  expect(d.Args(pack, (d.dir / "ros_ok.yaml").string(), image), 0, "\"label\"");
+  // Frames that cannot be read, or are of another size.
+  WriteFileAtomic(d.dir / "frames/000000.png", "not a png");
+  expect(d.Args(pack, calib, (d.dir / "frames").string()), 3, "000000.png");
+  expect(d.Args(pack, calib, (d.dir / "nothing_here").string()), 3, "nothing_here");
+  expect(d.Args(pack, calib, image) + " --min-score 2", 2, "min-score");
+}
+
+}  // namespace
+}  // namespace protofind
