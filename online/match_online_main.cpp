@@ -37,6 +37,7 @@ struct Options {
   int threads = 0;
   int scene_id = 1;
   std::vector<int> obj_ids;
+  int obj_id = 0;  // > 0: every model is this object
 };
 
 // Frames from an image, a folder of images, an image-sequence pattern, a video or a device.
@@ -178,7 +179,7 @@ int Run(const Options& o) {
       }
       const auto& model = packs[pi]->models[std::size_t(m.model)];
       const int global = (pi == 0 ? 0 : model_offset) + m.model;
-      const int obj_id = global < int(o.obj_ids.size()) ? o.obj_ids[std::size_t(global)] : global + 1;
+      const int obj_id = o.obj_id > 0 ? o.obj_id : global < int(o.obj_ids.size()) ? o.obj_ids[std::size_t(global)] : global + 1;
       const Eigen::Matrix3d r = m.camera_from_object.linear();
       const Eigen::Vector3d t = m.camera_from_object.translation();
       nlohmann::json line = {{"frame", frame_index},
@@ -248,6 +249,7 @@ int main(int argc, char** argv) {
               app.add_option("--threads", o->threads, "threads (0: all cores)")->capture_default_str();
               app.add_option("--scene-id", o->scene_id, "scene_id written with the detections")->capture_default_str();
               app.add_option("--obj-ids", o->obj_ids, "obj_id per model, in pack order (default: 1, 2, ...)");
+              app.add_option("--obj-id", o->obj_id, "one obj_id for every model (all models are one object, as a query's inliers and morphs are)");
               return [o] { return Run(*o); };
             }};
   return RunCommandLine("match-online", "match-online: find modelled objects in camera frames", {c}, argc, argv, true);

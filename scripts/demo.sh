@@ -2,7 +2,8 @@
 # The main job on the built-in default: a generated kitchen model database, the query "mug",
 # fetch the first 12 results, select the inliers, write the contact sheet, align and morph the
 # best ranked inliers and write the side-by-side, then build the view pack of inliers and morphs
-# for a table the robot looks at.
+# for a table the robot looks at, render a stereo scene of the best mug on that table and match
+# the pack on it.
 #   scripts/demo.sh [OUTPUT_DIR] [QUERY]    (defaults: demo-output, mug)
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -53,7 +54,7 @@ tilt_uncertainty_deg: 3
 object_height_m: 0.1
 YAML
 "$pf" --log-level warn build-views --models "$out/morphs" --pose-range "$out/table_world.yaml" --out "$out/mug_views.h5" \
-  --debug-dir "$out/views_debug" --debug-views 2
+  --max-views-per-level 20000 --debug-dir "$out/views_debug" --debug-views 2
 "$pf" pack-info "$out/mug_views.h5" | sed 's/^/  /'
 "$pf" verify "$out/mug_views.h5" | sed 's/^/  /'
 echo
@@ -70,6 +71,23 @@ PY
 "$pf" --log-level warn render-scenes --models "$out/scene_model.json" --out "$out/scene" --pose-range "$out/table_world.yaml" \
   --frames 4 --stereo --occlusion 0.2 | sed 's/^/  /'
 echo
+echo "== 7. match-online: the view pack on the scene's left images"
+"$build/online/match-online" --log-level warn --packs "$out/mug_views.h5" --calib "$out/scene/calibration/camera.yml" \
+  --input "$out/scene/test/000001/rgb" --num-matches 1 --obj-id 1 --bop "$out/detections.csv" --overlay "$out/overlay" > "$out/detections.jsonl"
+python3 - "$out/detections.jsonl" <<'PY'
+import json, sys
+best = {}
+for line in open(sys.argv[1]):
+    d = json.loads(line)
+    if d["im_id"] not in best or d["score"] > best[d["im_id"]]["score"]:
+        best[d["im_id"]] = d
+for im, d in sorted(best.items()):
+    t = d["t_m"]
+    print(f'  frame {im}: {d["model"]}  score {d["score"]:.2f}  at ({d["x_px"]:.0f}, {d["y_px"]:.0f}) px, '
+          f'{t[2]:.2f} m away, {d["time_s"]*1000:.0f} ms')
+PY
+"$pf" eval --gt "$out/scene" --detections "$out/detections.csv" --min-visible 0.1 | sed 's/^/  /' | tail -4
+echo
 echo "== outputs"
 echo "  database:      $out/database (truth in truth.json)"
 echo "  fetched:       $out/fetched/manifest.json"
@@ -80,4 +98,5 @@ echo "  side-by-side:  $out/morphs.png"
 echo "  view pack:     $out/mug_views.h5 (h5dump -H shows its layout)"
 echo "  view pictures: $out/views_debug/ (kept edge samples green, hidden ones red)"
 echo "  scene:         $out/scene/test/000001/rgb/ (left), rgb_right/ (right), scene_gt.json; calibration in $out/scene/calibration/"
-echo "  (matching comes with the next stage)"
+echo "  detections:    $out/detections.jsonl (JSON lines), $out/detections.csv (BOP)"
+echo "  overlays:      $out/overlay/ (matched model edges over each frame)"
