@@ -1,5 +1,6 @@
 #include "common/camera.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "common/error.h"
@@ -28,6 +29,18 @@ void CameraIntrinsics::Check(const std::string& where) const {
   if (height < 1 || height > 100000) bad("height", height, "expected an image height in pixels in [1, 100000]");
   if (!(cx >= 0 && cx <= width)) bad("cx", cx, "expected a principal point inside the image, [0, width]");
   if (!(cy >= 0 && cy <= height)) bad("cy", cy, "expected a principal point inside the image, [0, height]");
+}
+
+CameraIntrinsics CameraIntrinsics::AtLevel(int level) const {
+  CameraIntrinsics c = *this;
+  const double s = std::pow(0.5, level);
+  c.fx *= s;
+  c.fy *= s;
+  c.cx = (cx + 0.5) * s - 0.5;
+  c.cy = (cy + 0.5) * s - 0.5;
+  c.width = std::max(1, int(std::lround(width * s)));
+  c.height = std::max(1, int(std::lround(height * s)));
+  return c;
 }
 
 nlohmann::json CameraIntrinsics::ToJson() const {

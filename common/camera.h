@@ -16,6 +16,9 @@ struct CameraIntrinsics {
   // InputError naming `where` and the field on a camera that cannot be.
   void Check(const std::string& where) const;
   nlohmann::json ToJson() const;
+  // The camera of pyramid level `level` (images 2^level times smaller, as cv::pyrDown makes
+  // them): the intrinsics scaled about the pixel centres.
+  CameraIntrinsics AtLevel(int level) const;
 };
 
 struct PoseRange {

@@ -1,7 +1,6 @@
 #include "offline/align/surface_distance.h"
 
-#include <embree3/rtcore.h>
-#include <tbb/task_arena.h>
+#include "offline/render/embree_scene.h"
 
 #include <cmath>
 #include <limits>
@@ -34,12 +33,7 @@ Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Ve
 
 struct SurfaceDistance::Impl {
   Mesh mesh;
-  RTCDevice device = nullptr;
-  RTCScene scene = nullptr;
-  ~Impl() {
-    if (scene) rtcReleaseScene(scene);
-    if (device) rtcReleaseDevice(device);
-  }
+  EmbreeScene embree;
 };
 
 namespace {
@@ -68,23 +62,8 @@ bool Visit(RTCPointQueryFunctionArguments* args) {
 SurfaceDistance::SurfaceDistance(const Mesh& mesh) : impl_(std::make_unique<Impl>()) {
   ValidateMesh(mesh, "surface distance");
   impl_->mesh = mesh;
-  impl_->device = rtcNewDevice(nullptr);  // no "threads=": it would cap TBB process-wide
-  if (!impl_->device) throw Error(ExitCode::kInternal, "Embree: cannot create a device");
-  impl_->scene = rtcNewScene(impl_->device);
-  RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
-  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.vertices.size()));
-  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
-    for (int k = 0; k < 3; ++k) v[3 * i + std::size_t(k)] = float(mesh.vertices[i][k]);
-  }
-  auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.faces.size()));
-  for (std::size_t i = 0; i < mesh.faces.size(); ++i) {
-    for (int k = 0; k < 3; ++k) idx[3 * i + std::size_t(k)] = mesh.faces[i][std::size_t(k)];
-  }
-  rtcCommitGeometry(geom);
-  rtcAttachGeometry(impl_->scene, geom);
-  rtcReleaseGeometry(geom);
-  tbb::task_arena one_thread(1);
-  one_thread.execute([&] { rtcCommitScene(impl_->scene); });
+  impl_->embree.Add(mesh, 0);
+  impl_->embree.Commit();
 }
 
 SurfaceDistance::~SurfaceDistance() = default;
@@ -99,7 +78,7 @@ double SurfaceDistance::operator()(const Eigen::Vector3d& point) const {
   query.radius = std::numeric_limits<float>::infinity();
   RTCPointQueryContext context;
   rtcInitPointQueryContext(&context);
-  rtcPointQuery(impl_->scene, &query, &context, Visit, &q);
+  rtcPointQuery(impl_->embree.scene(), &query, &context, Visit, &q);
   return std::sqrt(q.best_squared);
 }
 

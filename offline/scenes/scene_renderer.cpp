@@ -1,8 +1,8 @@
 #include "offline/scenes/scene_renderer.h"
 
-#include <embree3/rtcore.h>
 #include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
+
+#include "offline/render/embree_scene.h"
 
 #include <cmath>
 #include <limits>
@@ -12,13 +12,9 @@
 namespace protofind {
 
 struct SceneRenderer::Impl {
-  RTCDevice device = nullptr;
+  EmbreeScene embree;
   RTCScene scene = nullptr;
   std::vector<Mesh> world_meshes;  // per geometry id, in the world frame
-  ~Impl() {
-    if (scene) rtcReleaseScene(scene);
-    if (device) rtcReleaseDevice(device);
-  }
 };
 
 namespace {
@@ -67,27 +63,15 @@ float Texture(const SceneObject& o, const Eigen::Vector3d& p_object) {
 }  // namespace
 
 SceneRenderer::SceneRenderer(std::vector<SceneObject> objects) : objects_(std::move(objects)), impl_(std::make_unique<Impl>()) {
-  impl_->device = rtcNewDevice(nullptr);  // no "threads=": it would cap TBB process-wide
-  if (!impl_->device) throw Error(ExitCode::kInternal, "Embree: cannot create a device");
-  impl_->scene = rtcNewScene(impl_->device);
   for (const SceneObject& o : objects_) {
     ValidateMesh(o.mesh, "scene object " + std::to_string(o.id));
     Mesh w = o.mesh;
     TransformMesh(Eigen::Affine3d(o.world_from_object.matrix()), &w);
-    RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), w.vertices.size()));
-    for (std::size_t i = 0; i < w.vertices.size(); ++i)
-      for (int k = 0; k < 3; ++k) v[3 * i + std::size_t(k)] = float(w.vertices[i][k]);
-    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), w.faces.size()));
-    for (std::size_t i = 0; i < w.faces.size(); ++i)
-      for (int k = 0; k < 3; ++k) idx[3 * i + std::size_t(k)] = w.faces[i][std::size_t(k)];
-    rtcCommitGeometry(geom);
-    rtcAttachGeometryByID(impl_->scene, geom, unsigned(impl_->world_meshes.size()));
-    rtcReleaseGeometry(geom);
+    impl_->embree.Add(w, unsigned(impl_->world_meshes.size()));
     impl_->world_meshes.push_back(std::move(w));
   }
-  tbb::task_arena one_thread(1);
-  one_thread.execute([&] { rtcCommitScene(impl_->scene); });
+  impl_->embree.Commit();
+  impl_->scene = impl_->embree.scene();
 }
 
 SceneRenderer::~SceneRenderer() = default;
@@ -109,28 +93,17 @@ RenderedImages SceneRenderer::Render(const Eigen::Isometry3d& camera_from_world,
     for (int x = 0; x < k.width; ++x) {
       const Eigen::Vector3d ray_c((x - k.cx) / k.fx, (y - k.cy) / k.fy, 1.0);
       const Eigen::Vector3d dir = (rot * ray_c).normalized();
-      RTCRayHit rh{};
-      rh.ray.org_x = float(eye.x());
-      rh.ray.org_y = float(eye.y());
-      rh.ray.org_z = float(eye.z());
-      rh.ray.dir_x = float(dir.x());
-      rh.ray.dir_y = float(dir.y());
-      rh.ray.dir_z = float(dir.z());
-      rh.ray.tnear = 0.f;
-      rh.ray.tfar = std::numeric_limits<float>::infinity();
-      rh.ray.mask = 0xFFFFFFFFu;
-      rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-      rtcIntersect1(impl_->scene, &ctx, &rh);
+      const PrimaryHit hit = CastRay(impl_->scene, &ctx, eye, dir);
       auto& c = out.colour.at<cv::Vec3f>(y, x);
-      if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
+      if (!hit.hit) {
         const float g = float(0.35 + 0.15 * (1.0 - double(y) / k.height));
         c = {g * 0.95f, g, g * 1.05f};  // BGR
         continue;
       }
-      const SceneObject& o = objects_[rh.hit.geomID];
-      const Mesh& wm = impl_->world_meshes[rh.hit.geomID];
-      const auto& f = wm.faces[rh.hit.primID];
-      const double u = rh.hit.u, v = rh.hit.v;
+      const SceneObject& o = objects_[hit.geometry];
+      const Mesh& wm = impl_->world_meshes[hit.geometry];
+      const auto& f = wm.faces[hit.primitive];
+      const double u = hit.u, v = hit.v;
       // The hit point from the triangle (double precision), not from t along the ray.
       const Eigen::Vector3d p = (1 - u - v) * wm.vertices[f[0]] + u * wm.vertices[f[1]] + v * wm.vertices[f[2]];
       out.depth.at<float>(y, x) = float((camera_from_world * p).z());

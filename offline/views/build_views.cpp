@@ -209,18 +209,6 @@ std::vector<Unit> UnitsOf(const PlanModel& m, std::size_t model, std::size_t blo
   return units;
 }
 
-// The camera of pyramid level l: intrinsics scaled by 2^-l about the pixel centres.
-CameraIntrinsics LevelCamera(const CameraIntrinsics& k, int level) {
-  CameraIntrinsics c = k;
-  const double s = std::pow(0.5, level);
-  c.fx *= s;
-  c.fy *= s;
-  c.cx = (k.cx + 0.5) * s - 0.5;
-  c.cy = (k.cy + 0.5) * s - 0.5;
-  c.width = std::max(1, int(std::lround(k.width * s)));
-  c.height = std::max(1, int(std::lround(k.height * s)));
-  return c;
-}
 
 // ---- unit files: little-endian, fixed header, a SHA-256 of everything before it at the end ----
 
@@ -376,7 +364,7 @@ std::optional<LoadedModel> PlanModelOf(const nlohmann::json& entry, std::size_t 
 UnitData RenderUnit(const EdgeViewRenderer& renderer, const std::vector<ViewLevel>& levels, const PlanModel& m, const Unit& u,
                     const PoseRange& range, Progress* progress) {
   const ViewLevel& lv = levels[std::size_t(u.level_index)];
-  const CameraIntrinsics cam = LevelCamera(range.camera, lv.level);
+  const CameraIntrinsics cam = range.camera.AtLevel(lv.level);
   std::vector<std::vector<EdgeFeature>> views(u.count);
   tbb::parallel_for(std::size_t(0), u.count, [&](std::size_t i) {
     if (BuildStopRequested().load()) return;
@@ -589,7 +577,7 @@ BuildViewsSummary BuildViews(const BuildViewsOptions& options, const std::string
       summary.units_rendered++;
     }
     if (!options.debug_dir.empty() && !options.sharded) {
-      WriteDebugViews(options.debug_dir, m.name, renderer, levels.front(), LevelCamera(plan.range.camera, levels.front().level),
+      WriteDebugViews(options.debug_dir, m.name, renderer, levels.front(), plan.range.camera.AtLevel(levels.front().level),
                       plan.range.camera, options.debug_views);
     }
   }
@@ -699,7 +687,7 @@ std::string VerifyViewPack(const fs::path& path) {
     const std::string mw = where + ": model '" + m.name + "'";
     for (const auto& l : m.levels) {
       const std::string lw = mw + " level " + std::to_string(l.level);
-      const CameraIntrinsics cam = LevelCamera(range.camera, l.level);
+      const CameraIntrinsics cam = range.camera.AtLevel(l.level);
       for (std::size_t v = 0; v < l.views(); ++v) {
         Eigen::Matrix4d t;
         for (int r = 0; r < 4; ++r)

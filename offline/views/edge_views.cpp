@@ -1,7 +1,6 @@
 #include "offline/views/edge_views.h"
 
-#include <embree3/rtcore.h>
-#include <tbb/task_arena.h>
+#include "offline/render/embree_scene.h"
 
 #include <algorithm>
 #include <array>
@@ -64,14 +63,9 @@ struct EdgeViewRenderer::Impl {
   EdgeViewOptions options;
   std::vector<Edge> edges;
   std::vector<EdgeGeometry> geometry;  // one per edge
-  RTCDevice device = nullptr;
+  EmbreeScene embree;
   RTCScene scene = nullptr;
   double slack_m = 0;
-
-  ~Impl() {
-    if (scene) rtcReleaseScene(scene);
-    if (device) rtcReleaseDevice(device);
-  }
 
   std::uint32_t Opposite(std::int64_t face, const Edge& e) const {
     for (auto v : mesh.faces[std::size_t(face)]) {
@@ -210,26 +204,9 @@ EdgeViewRenderer::EdgeViewRenderer(const Mesh& mesh, const EdgeViewOptions& opti
     m.geometry.push_back(g);
   }
 
-  // No "threads=" here: with TBB, Embree turns that into a process-wide tbb::global_control,
-  // which would hold every later parallel_for (all of build-views) to that many threads.
-  m.device = rtcNewDevice(nullptr);
-  if (!m.device) throw Error(ExitCode::kInternal, "Embree: cannot create a device");
-  m.scene = rtcNewScene(m.device);
-  RTCGeometry geom = rtcNewGeometry(m.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.vertices.size()));
-  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
-    for (int k = 0; k < 3; ++k) v[3 * i + std::size_t(k)] = float(mesh.vertices[i][k]);
-  }
-  auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.faces.size()));
-  for (std::size_t i = 0; i < mesh.faces.size(); ++i) {
-    for (int k = 0; k < 3; ++k) idx[3 * i + std::size_t(k)] = mesh.faces[i][std::size_t(k)];
-  }
-  rtcCommitGeometry(geom);
-  rtcAttachGeometry(m.scene, geom);
-  rtcReleaseGeometry(geom);
-  // The BVH is built on one thread, so that it is the same whatever the thread count.
-  tbb::task_arena one_thread(1);
-  one_thread.execute([&] { rtcCommitScene(m.scene); });
+  m.embree.Add(mesh, 0);
+  m.embree.Commit();
+  m.scene = m.embree.scene();
 }
 
 EdgeViewRenderer::~EdgeViewRenderer() = default;
@@ -453,20 +430,9 @@ std::vector<float> EdgeViewRenderer::Shade(const Eigen::Isometry3d& camera_from_
   for (int y = 0; y < k.height; ++y) {
     for (int x = 0; x < k.width; ++x) {
       const Eigen::Vector3d dir = (object_from_camera.linear() * Eigen::Vector3d((x - k.cx) / k.fx, (y - k.cy) / k.fy, 1.0)).normalized();
-      RTCRayHit rh{};
-      rh.ray.org_x = float(eye.x());
-      rh.ray.org_y = float(eye.y());
-      rh.ray.org_z = float(eye.z());
-      rh.ray.dir_x = float(dir.x());
-      rh.ray.dir_y = float(dir.y());
-      rh.ray.dir_z = float(dir.z());
-      rh.ray.tnear = 0.f;
-      rh.ray.tfar = std::numeric_limits<float>::infinity();
-      rh.ray.mask = 0xFFFFFFFFu;
-      rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-      rtcIntersect1(impl_->scene, &ctx, &rh);
-      if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
-      const Eigen::Vector3d n(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+      const PrimaryHit hit = CastRay(impl_->scene, &ctx, eye, dir);
+      if (!hit.hit) continue;
+      const Eigen::Vector3d& n = hit.normal;
       out[std::size_t(y) * std::size_t(k.width) + std::size_t(x)] = float(std::abs(n.normalized().dot(dir)));
     }
   }

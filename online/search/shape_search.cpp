@@ -24,18 +24,6 @@ void SearchOptions::Check() const {
 
 namespace {
 
-CameraIntrinsics LevelCamera(const CameraIntrinsics& k, int level) {
-  CameraIntrinsics c = k;
-  const double s = std::pow(0.5, level);
-  c.fx *= s;
-  c.fy *= s;
-  c.cx = (k.cx + 0.5) * s - 0.5;
-  c.cy = (k.cy + 0.5) * s - 0.5;
-  c.width = std::max(1, int(std::lround(k.width * s)));
-  c.height = std::max(1, int(std::lround(k.height * s)));
-  return c;
-}
-
 double Wrap(double a) {  // to [0, pi)
   a = std::fmod(a, M_PI);
   return a < 0 ? a + M_PI : a;
@@ -61,7 +49,7 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
     for (const auto& pl : pm.levels) {
       Level l;
       l.level = pl.level;
-      const CameraIntrinsics k = LevelCamera(camera, pl.level);
+      const CameraIntrinsics k = camera.AtLevel(pl.level);
       for (std::size_t v = 0; v < pl.views(); ++v) {
         View view;
         Eigen::Matrix4d t;
@@ -191,7 +179,7 @@ Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, co
     const auto& level = m.levels[std::size_t(li)];
     const auto& parent = m.levels[std::size_t(li + 1)].views[std::size_t(c.view)];
     const GradientLevel& g = pyramid[std::size_t(level.level)];
-    const CameraIntrinsics k = LevelCamera(camera, level.level);
+    const CameraIntrinsics k = camera.AtLevel(level.level);
     const double x0 = std::round(2 * c.x + 0.5), y0 = std::round(2 * c.y + 0.5);
     Candidate best = c;
     best.score = -1;
@@ -217,7 +205,7 @@ Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, co
   const auto& view = m.levels.front().views[std::size_t(c.view)];
   for (int l = finest - 1; l >= 0; --l) {
     const GradientLevel& g = pyramid[std::size_t(l)];
-    const CameraIntrinsics k = LevelCamera(camera, l);
+    const CameraIntrinsics k = camera.AtLevel(l);
     const double scale = std::pow(2.0, finest - l);
     const double x0 = std::round(2 * c.x + 0.5), y0 = std::round(2 * c.y + 0.5);
     const double step = 1.0 / std::max(2.0, view.radius_px * scale);
