@@ -1,6 +1,6 @@
 # The robot side. It links the common layer, OpenCV and TBB only: no assimp, no Embree, so that
 # the matcher stays small and a violation fails to link.
-add_library(protofind_online STATIC search/gradient_pyramid.cpp search/shape_search.cpp)
+add_library(protofind_online STATIC search/gradient_pyramid.cpp search/shape_search.cpp refine/pose_refinement.cpp)
 protofind_target(protofind_online)
 target_link_libraries(protofind_online PUBLIC protofind_formats protofind_common opencv_core opencv_imgproc TBB::tbb)
 

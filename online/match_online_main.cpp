@@ -21,6 +21,7 @@
 #include "formats/detections.h"
 #include "formats/view_pack.h"
 #include "online/search/gradient_pyramid.h"
+#include "online/refine/pose_refinement.h"
 #include "online/search/shape_search.h"
 
 namespace fs = std::filesystem;
@@ -38,6 +39,7 @@ struct Options {
   int scene_id = 1;
   std::vector<int> obj_ids;
   int obj_id = 0;  // > 0: every model is this object
+  bool refine = true;
 };
 
 // Frames from an image, a folder of images, an image-sequence pattern, a video or a device.
@@ -163,15 +165,31 @@ int Run(const Options& o) {
     gp.min_contrast = o.search.min_contrast;
     const auto pyramid = BuildGradientPyramid(frame, gp);
     std::vector<std::pair<std::size_t, Match>> found;
+    std::vector<RefinedPose> refined;
     for (std::size_t pi = 0; pi < packs.size(); ++pi) {
-      for (const auto& m : Search(*packs[pi], pyramid, search)) found.emplace_back(pi, m);
+      for (const auto& m : Search(*packs[pi], pyramid, search)) {
+        found.emplace_back(pi, m);
+        RefinedPose r;
+        r.camera_from_object = m.camera_from_object;
+        r.score = m.score;
+        if (o.refine) {
+          // The matched view's edge points, pulled onto the full-resolution image edges.
+          const auto& view = packs[pi]->models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)];
+          std::vector<EdgePoint> points;
+          for (const auto& f : view.features) points.push_back({f.point_m.cast<double>(), double(f.angle) + m.rotation_rad});
+          r = RefinePose(points, pyramid[0], packs[pi]->camera, m.camera_from_object);
+        }
+        refined.push_back(r);
+      }
     }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     total_time += seconds;
     cv::Mat overlay = o.overlay.empty() ? cv::Mat() : frame.clone();
     int model_offset = 0;
     std::size_t last_pack = 0;
-    for (const auto& [pi, m] : found) {
+    for (std::size_t fi = 0; fi < found.size(); ++fi) {
+      const auto& [pi, m] = found[fi];
+      const RefinedPose& rp = refined[fi];
       if (pi != last_pack) {
         model_offset = 0;
         for (std::size_t q = 0; q < pi; ++q) model_offset += int(packs[q]->models.size());
@@ -180,8 +198,9 @@ int Run(const Options& o) {
       const auto& model = packs[pi]->models[std::size_t(m.model)];
       const int global = (pi == 0 ? 0 : model_offset) + m.model;
       const int obj_id = o.obj_id > 0 ? o.obj_id : global < int(o.obj_ids.size()) ? o.obj_ids[std::size_t(global)] : global + 1;
-      const Eigen::Matrix3d r = m.camera_from_object.linear();
-      const Eigen::Vector3d t = m.camera_from_object.translation();
+      const Eigen::Matrix3d r = rp.camera_from_object.linear();
+      const Eigen::Vector3d t = rp.camera_from_object.translation();
+      std::vector<double> covariance(rp.covariance.data(), rp.covariance.data() + 36);
       nlohmann::json line = {{"frame", frame_index},
                              {"source", name},
                              {"scene_id", o.scene_id},
@@ -190,20 +209,24 @@ int Run(const Options& o) {
                              {"pack", pack_names[pi]},
                              {"model", model.name},
                              {"label", model.label},
-                             {"score", m.score},
+                             {"score", rp.score},
+                             {"search_score", m.score},
                              {"R", {r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2)}},
                              {"t_m", {t.x(), t.y(), t.z()}},
                              {"x_px", m.x},
                              {"y_px", m.y},
                              {"rotation_deg", m.rotation_rad * 180 / M_PI},
                              {"view", m.view},
+                             {"refined", o.refine},
+                             {"refine_rms_px", rp.rms_px},
+                             {"covariance", covariance},
                              {"time_s", seconds}};
       std::cout << line.dump() << "\n";
       Detection d;
       d.scene_id = o.scene_id;
       d.im_id = im_id;
       d.obj_id = obj_id;
-      d.score = m.score;
+      d.score = rp.score;
       d.R = r;
       d.t_mm = 1000 * t;
       d.time_s = seconds;
@@ -247,6 +270,7 @@ int main(int argc, char** argv) {
               app.add_option("--roll-max-deg", o->roll_max_deg, "narrow the in-plane rotation range");
               app.add_option("--candidates", o->search.candidates, "top-level candidates tracked down per model")->capture_default_str();
               app.add_option("--threads", o->threads, "threads (0: all cores)")->capture_default_str();
+              app.add_flag("!--no-refine", o->refine, "skip the least-squares pose refinement");
               app.add_option("--scene-id", o->scene_id, "scene_id written with the detections")->capture_default_str();
               app.add_option("--obj-ids", o->obj_ids, "obj_id per model, in pack order (default: 1, 2, ...)");
               app.add_option("--obj-id", o->obj_id, "one obj_id for every model (all models are one object, as a query's inliers and morphs are)");

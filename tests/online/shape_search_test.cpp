@@ -2,6 +2,8 @@
 // its data (a pack and rendered frames); the matcher itself links none of them.
 #include "online/search/shape_search.h"
 
+#include "online/refine/pose_refinement.h"
+
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
@@ -143,6 +145,46 @@ TEST(ShapeSearch, SameMatchesForAnyThreadCountAndNothingOnAnEmptyFrame) {
   }
   const cv::Mat empty(480, 640, CV_8UC3, cv::Scalar(90, 90, 90));
   EXPECT_TRUE(Search(models, BuildGradientPyramid(empty, {4, 10.f}), o).empty());
+}
+
+// Mean distance, in pixels, between the projections of the view's points under two poses.
+double Reprojection(const std::vector<EdgePoint>& points, const CameraIntrinsics& k, const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  double sum = 0;
+  for (const auto& p : points) {
+    const Eigen::Vector3d ca = a * p.point_m, cb = b * p.point_m;
+    sum += std::hypot(k.fx * (ca.x() / ca.z() - cb.x() / cb.z()), k.fy * (ca.y() / ca.z() - cb.y() / cb.z()));
+  }
+  return sum / double(points.size());
+}
+
+TEST(PoseRefinement, PullsPerturbedPosesOntoTheImageEdges) {
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = models.models[0].levels.front();
+  for (std::size_t v : {std::size_t(11), finest.views.size() / 3, finest.views.size() - 9}) {
+    const Eigen::Isometry3d truth = finest.views[v].camera_from_object;
+    const auto pyramid = BuildGradientPyramid(f.Frame(truth), {1, 10.f});
+    // The view's own edge points, as the search hands them over.
+    std::vector<EdgePoint> points;
+    for (const auto& p : finest.views[v].features) points.push_back({p.point_m.cast<double>(), double(p.angle)});
+    for (int trial = 0; trial < 3; ++trial) {
+      Rng rng(100 + v + std::size_t(trial));
+      const Eigen::Vector3d axis = Eigen::Vector3d(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1)).normalized();
+      Eigen::Isometry3d start = truth;
+      // About as far off as the pyramid search leaves a match: a few pixels.
+      start.prerotate(Eigen::AngleAxisd(0.4 * M_PI / 180, axis));
+      start.pretranslate(Eigen::Vector3d(rng.Uniform(-1.5e-3, 1.5e-3), rng.Uniform(-1.5e-3, 1.5e-3), rng.Uniform(-3e-3, 3e-3)));
+      const RefinedPose r = RefinePose(points, pyramid[0], f.range.camera, start);
+      // What edges alone pin down: where the model's edges fall in the image. (Out-of-plane
+      // rotation and distance are weakly held by a single view's edges; see the issue notes.)
+      const double before = Reprojection(points, f.range.camera, start, truth);
+      const double after = Reprojection(points, f.range.camera, r.camera_from_object, truth);
+      EXPECT_LT(after, 0.5 * before) << "view " << v << " trial " << trial << ": " << before << " -> " << after << " px";
+      EXPECT_LT(after, 2.0) << "view " << v << " trial " << trial;
+      EXPECT_GT(r.inliers, 20);
+      EXPECT_TRUE(r.covariance.allFinite());
+    }
+  }
 }
 
 }  // namespace

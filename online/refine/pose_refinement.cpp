@@ -1,0 +1,141 @@
+#include "online/refine/pose_refinement.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+
+#include <cmath>
+
+namespace protofind {
+namespace {
+
+struct Prepared {
+  Eigen::Vector3d point;    // object frame
+  Eigen::Vector3d tangent;  // object frame: a 3D direction that projects onto the edge at the start
+};
+
+Eigen::Vector2d Project(const CameraIntrinsics& k, const Eigen::Vector3d& c) { return {k.fx * c.x() / c.z() + k.cx, k.fy * c.y() / c.z() + k.cy}; }
+
+// Gradient magnitude at a pixel with a direction compatible with `normal`, else 0.
+double EdgeStrength(const GradientLevel& g, int x, int y, const Eigen::Vector2d& normal, double min_cos) {
+  if (x < 0 || y < 0 || x >= g.magnitude.cols || y >= g.magnitude.rows || !g.bins.at<uchar>(y, x)) return 0;
+  const double a = g.angle.at<float>(y, x);
+  if (std::abs(std::cos(a) * normal.x() + std::sin(a) * normal.y()) < min_cos) return 0;
+  return g.magnitude.at<float>(y, x);
+}
+
+}  // namespace
+
+RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Isometry3d& start,
+                       const RefineOptions& o) {
+  RefinedPose out;
+  out.camera_from_object = start;
+  // Each point's edge tangent in 3D: the direction, across the viewing ray, that projects onto
+  // the edge's image tangent at the start pose.
+  std::vector<Prepared> prepared;
+  for (const auto& p : points) {
+    const Eigen::Vector3d c = start * p.point_m;
+    if (c.z() <= 1e-6) continue;
+    Eigen::Matrix<double, 2, 3> j;
+    j << k.fx / c.z(), 0, -k.fx * c.x() / (c.z() * c.z()), 0, k.fy / c.z(), -k.fy * c.y() / (c.z() * c.z());
+    const Eigen::Vector2d t2(-std::sin(p.normal_rad), std::cos(p.normal_rad));
+    const Eigen::Vector3d d = j.transpose() * (j * j.transpose()).inverse() * t2;
+    prepared.push_back({p.point_m, start.linear().transpose() * d});
+  }
+  if (prepared.size() < 6) return out;
+  Eigen::Isometry3d pose = start;
+  double range = o.search_px;
+  Eigen::Matrix<double, 6, 6> last_h = Eigen::Matrix<double, 6, 6>::Identity();
+  double last_sigma2 = 1;
+  for (int it = 0; it < o.iterations; ++it) {
+    Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+    double sum_w = 0, sum_we2 = 0;
+    int used = 0;
+    for (const auto& p : prepared) {
+      const Eigen::Vector3d c = pose * p.point;
+      if (c.z() <= 1e-6) continue;
+      const Eigen::Vector2d u = Project(k, c);
+      const Eigen::Vector2d tangent = Project(k, pose * (p.point + 1e-3 * p.tangent)) - u;
+      if (tangent.norm() < 1e-9) continue;
+      const Eigen::Vector2d n = Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
+      // The nearest compatible edge along the normal (a local maximum of the gradient
+      // magnitude), then sub-pixel: the strongest edge in range may be another one.
+      double best = 0;
+      int best_t = 0;
+      const int r = int(std::ceil(range));
+      auto strength = [&](int t) {
+        return EdgeStrength(level, int(std::lround(u.x() + t * n.x())), int(std::lround(u.y() + t * n.y())), n, o.min_cos);
+      };
+      for (int step = 0; step <= 2 * r && best <= 0; ++step) {
+        const int t = (step % 2 == 0) ? step / 2 : -(step + 1) / 2;
+        const double s = strength(t);
+        if (s > 0 && s >= strength(t - 1) && s >= strength(t + 1)) {
+          best = s;
+          best_t = t;
+        }
+      }
+      if (best <= 0) continue;
+      const double sm = EdgeStrength(level, int(std::lround(u.x() + (best_t - 1) * n.x())), int(std::lround(u.y() + (best_t - 1) * n.y())), n, 0);
+      const double sp = EdgeStrength(level, int(std::lround(u.x() + (best_t + 1) * n.x())), int(std::lround(u.y() + (best_t + 1) * n.y())), n, 0);
+      double offset = 0;
+      const double denom = sm - 2 * best + sp;
+      if (denom < 0) offset = std::clamp(0.5 * (sm - sp) / denom, -0.5, 0.5);
+      const double e = -(best_t + offset);  // residual: projection minus edge, along n
+      const double c_t = o.tukey_px * std::max(1.0, range / 3);
+      if (std::abs(e) > c_t) continue;
+      const double w = std::pow(1 - (e / c_t) * (e / c_t), 2);
+      Eigen::Matrix<double, 2, 3> du;
+      du << k.fx / c.z(), 0, -k.fx * c.x() / (c.z() * c.z()), 0, k.fy / c.z(), -k.fy * c.y() / (c.z() * c.z());
+      Eigen::Matrix<double, 3, 6> dx;
+      dx.leftCols<3>() << 0, c.z(), -c.y(), -c.z(), 0, c.x(), c.y(), -c.x(), 0;  // d(w x c)/dw = -[c]x
+      dx.rightCols<3>() = Eigen::Matrix3d::Identity();
+      const Eigen::Matrix<double, 1, 6> jr = n.transpose() * du * dx;
+      h += w * jr.transpose() * jr;
+      b += w * jr.transpose() * e;
+      sum_w += w;
+      sum_we2 += w * e * e;
+      used++;
+    }
+    if (used < 6) break;
+    // A touch of damping: the distance is weakly held by edges alone.
+    Eigen::Matrix<double, 6, 6> damped = h;
+    damped.diagonal() *= 1.0 + 1e-3;
+    const Eigen::Matrix<double, 6, 1> xi = -damped.ldlt().solve(b);
+    if (!xi.allFinite()) break;
+    Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();
+    const Eigen::Vector3d w = xi.head<3>();
+    if (w.norm() > 0) delta.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+    delta.translation() = xi.tail<3>();
+    pose = delta * pose;
+    out.inliers = used;
+    out.rms_px = std::sqrt(sum_we2 / std::max(1e-12, sum_w));
+    last_h = h;
+    last_sigma2 = sum_we2 / std::max(1.0, double(used - 6));
+    range = std::max(2.0, range * 0.6);
+    if (w.norm() < 1e-5 && xi.tail<3>().norm() < 1e-6 && range <= 2.0) {
+      out.converged = true;
+      break;
+    }
+    out.converged = it + 1 == o.iterations;
+  }
+  out.camera_from_object = pose;
+  Eigen::Matrix<double, 6, 6> cov = last_h.inverse() * last_sigma2;
+  if (cov.allFinite()) out.covariance = cov;
+  // The score at the refined pose: edge points on image edges of their direction.
+  double sum = 0;
+  for (const auto& p : prepared) {
+    const Eigen::Vector3d c = pose * p.point;
+    if (c.z() <= 1e-6) continue;
+    const Eigen::Vector2d u = Project(k, c);
+    const Eigen::Vector2d tangent = Project(k, pose * (p.point + 1e-3 * p.tangent)) - u;
+    const int x = int(std::lround(u.x())), y = int(std::lround(u.y()));
+    if (tangent.norm() < 1e-9 || x < 0 || y < 0 || x >= level.angle.cols || y >= level.angle.rows || !level.bins.at<uchar>(y, x)) continue;
+    const Eigen::Vector2d n = Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
+    const double a = level.angle.at<float>(y, x);
+    sum += std::abs(std::cos(a) * n.x() + std::sin(a) * n.y());
+  }
+  out.score = sum / double(prepared.size());
+  return out;
+}
+
+}  // namespace protofind

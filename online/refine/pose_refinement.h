@@ -1,0 +1,42 @@
+#pragma once
+// Least-squares refinement of a 6-DoF pose against the image's edges (in the manner of Ulrich et
+// al. PAMI 2012, section 5, and of edge-based trackers such as RAPiD, Harris 1992): the view's
+// visible edge points are projected with the current pose; along each point's edge normal the
+// nearest image edge of a compatible direction is found (sub-pixel); the pose moves to shrink
+// the normal distances (Gauss-Newton on a twist, Tukey weights), a few times with a narrowing
+// search. The covariance of the result comes from the weighted normal equations.
+#include <Eigen/Geometry>
+
+#include <vector>
+
+#include "common/camera.h"
+#include "online/search/gradient_pyramid.h"
+
+namespace protofind {
+
+struct EdgePoint {
+  Eigen::Vector3d point_m;  // object frame
+  double normal_rad = 0;    // the edge normal's direction in the image at the start pose
+};
+
+struct RefineOptions {
+  int iterations = 10;
+  double search_px = 6;    // first search range along the normal; halves down to 2
+  double min_cos = 0.85;   // |cos| between the image gradient and the edge normal
+  double tukey_px = 2.5;   // Tukey's c: residuals beyond it do not count
+};
+
+struct RefinedPose {
+  Eigen::Isometry3d camera_from_object = Eigen::Isometry3d::Identity();
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity();  // rx ry rz (rad), tx ty tz (m), camera frame
+  double rms_px = 0;       // of the points that count
+  int inliers = 0;
+  double score = 0;        // Steger's score of the points at the refined pose
+  bool converged = false;
+};
+
+// `level` is the full-resolution gradient image (camera `k`).
+RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Isometry3d& start,
+                       const RefineOptions& options = {});
+
+}  // namespace protofind
