@@ -26,3 +26,8 @@ protofind_test(test_online SOURCES online/gradient_pyramid_test.cpp online/shape
   LIBS protofind_online protofind_offline)
 target_compile_definitions(test_online PRIVATE MATCH_ONLINE_BIN="$<TARGET_FILE:match_online>")
 add_dependencies(test_online match_online protofind)
+
+# The sharded build on a real one-node Slurm cluster (installs slurm-wlm and munge when missing;
+# skipped unless root on Debian).
+add_test(NAME Slurm.ShardedBuildOnARealCluster COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/slurm/test_on_slurm.sh $<TARGET_FILE:protofind>)
+set_tests_properties(Slurm.ShardedBuildOnARealCluster PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
