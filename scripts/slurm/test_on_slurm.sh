@@ -15,7 +15,12 @@ if ! grep -qi debian /etc/os-release 2>/dev/null; then echo "SKIP: not Debian"; 
 if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
   echo "installing slurm-wlm and munge"
   export DEBIAN_FRONTEND=noninteractive
-  apt-get install -y -q slurm-wlm munge >/dev/null 2>&1 || { apt-get update -q >/dev/null && apt-get install -y -q slurm-wlm munge >/dev/null; }
+  if ! apt-get install -y -q slurm-wlm munge >/dev/null 2>&1; then
+    if ! { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q slurm-wlm munge >/dev/null 2>&1; }; then
+      echo "SKIP: slurm-wlm and munge are not installed and apt-get could not install them (no Debian archive?)"
+      exit 77
+    fi
+  fi
 fi
 
 work=$(mktemp -d /tmp/protofind-slurm.XXXXXX)
