@@ -123,4 +123,79 @@ CameraCalibration ReadCameraCalibration(const fs::path& path, std::optional<std:
   return c;
 }
 
+CameraIntrinsics StereoCalibration::rectified_camera() const {
+  CameraIntrinsics c = left.camera;
+  c.fx = P1(0, 0);
+  c.fy = P1(1, 1);
+  c.cx = P1(0, 2);
+  c.cy = P1(1, 2);
+  return c;
+}
+
+StereoCalibration ReadStereoCalibration(const fs::path& intrinsics, const fs::path& extrinsics, double units_per_metre, std::pair<int, int> size) {
+  if (!(units_per_metre > 0)) throw UsageError("--calib-units: must be a unit of length");
+  StereoCalibration s;
+  s.left = ReadCameraCalibration(intrinsics, size);
+  // The right camera: M2 / D2 of the same file.
+  {
+    cv::FileStorage fs(intrinsics.string(), cv::FileStorage::READ);
+    cv::Mat m2, d2;
+    fs["M2"] >> m2;
+    fs["D2"] >> d2;
+    if (m2.empty()) throw InputError(intrinsics.string() + ": M2 (the right camera matrix) is missing");
+    m2.convertTo(m2, CV_64F);
+    s.right = s.left;
+    s.right.camera.fx = m2.at<double>(0, 0);
+    s.right.camera.fy = m2.at<double>(1, 1);
+    s.right.camera.cx = m2.at<double>(0, 2);
+    s.right.camera.cy = m2.at<double>(1, 2);
+    s.right.distortion.clear();
+    if (!d2.empty()) {
+      d2.convertTo(d2, CV_64F);
+      for (int i = 0; i < int(d2.total()); ++i) s.right.distortion.push_back(d2.at<double>(i));
+    }
+  }
+  const std::string where = extrinsics.string();
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(extrinsics.string(), cv::FileStorage::READ)) throw InputError(where + ": cannot be read as an OpenCV extrinsics file");
+  } catch (const cv::Exception& e) {
+    throw InputError(where + ": not a valid OpenCV FileStorage file (" + e.msg + ")");
+  }
+  auto read = [&](const char* name, int rows, int cols) {
+    cv::Mat m;
+    fs[name] >> m;
+    if (m.empty()) throw InputError(where + ": field '" + std::string(name) + "' is missing");
+    if (m.rows * m.cols != rows * cols) throw InputError(where + ": field '" + std::string(name) + "' is not " + std::to_string(rows) + "x" + std::to_string(cols));
+    m.convertTo(m, CV_64F);
+    return m.reshape(1, rows);
+  };
+  auto to3 = [](const cv::Mat& m) {
+    Eigen::Matrix3d r;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) r(i, j) = m.at<double>(i, j);
+    return r;
+  };
+  s.R = to3(read("R", 3, 3));
+  const cv::Mat t = read("T", 3, 1);
+  s.T = Eigen::Vector3d(t.at<double>(0), t.at<double>(1), t.at<double>(2)) / units_per_metre;
+  s.R1 = to3(read("R1", 3, 3));
+  s.R2 = to3(read("R2", 3, 3));
+  const cv::Mat p1 = read("P1", 3, 4), p2 = read("P2", 3, 4);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j) {
+      s.P1(i, j) = p1.at<double>(i, j);
+      s.P2(i, j) = p2.at<double>(i, j);
+    }
+  s.P1.col(3) /= units_per_metre;
+  s.P2.col(3) /= units_per_metre;
+  s.baseline_m = s.T.norm();
+  if (!(s.baseline_m >= 0.01 && s.baseline_m <= 5)) {
+    throw InputError(where + ": the baseline comes out as " + std::to_string(s.baseline_m) +
+                     " m; give the unit of T with --calib-units (m, cm, mm)");
+  }
+  s.rectified = s.R1.isIdentity(1e-9) && s.R2.isIdentity(1e-9) && !s.left.has_distortion() && !s.right.has_distortion();
+  return s;
+}
+
 }  // namespace protofind

@@ -7,6 +7,7 @@
 //  - ROS camera_info YAML: image_width, image_height, camera_matrix {rows, cols, data},
 //    distortion_coefficients {data}.
 // Missing or malformed fields give an InputError naming the file and the field.
+#include <Eigen/Core>
 #include <filesystem>
 #include <optional>
 #include <utility>
@@ -24,5 +25,24 @@ struct CameraCalibration {
 
 CameraCalibration ReadCameraCalibration(const std::filesystem::path& path,
                                         std::optional<std::pair<int, int>> fallback_size = std::nullopt);
+
+// The extrinsics of a stereo pair as OpenCV's stereo_calib writes them (extrinsics.yml: R, T,
+// R1, R2, P1, P2, Q), with the left and right intrinsics (intrinsics.yml: M1, D1, M2, D2).
+// `units_per_metre` converts T (stated by the user: stereo_calib writes it in the unit of its
+// board squares). The baseline must come out between 1 cm and 5 m; otherwise the units are
+// wrong and an InputError says so.
+struct StereoCalibration {
+  CameraCalibration left, right;
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity(), R1 = Eigen::Matrix3d::Identity(), R2 = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d T = Eigen::Vector3d::Zero();  // metres
+  Eigen::Matrix<double, 3, 4> P1 = Eigen::Matrix<double, 3, 4>::Zero(), P2 = Eigen::Matrix<double, 3, 4>::Zero();  // P2's translation in metres
+  double baseline_m = 0;
+  bool rectified = false;  // R1 = R2 = I and no distortion: the images can be used as they are
+  // The rectified left camera (from P1) at the images' size.
+  CameraIntrinsics rectified_camera() const;
+};
+
+StereoCalibration ReadStereoCalibration(const std::filesystem::path& intrinsics, const std::filesystem::path& extrinsics, double units_per_metre,
+                                        std::pair<int, int> size);
 
 }  // namespace protofind

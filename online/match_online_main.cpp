@@ -23,6 +23,8 @@
 #include "online/search/gradient_pyramid.h"
 #include "online/refine/pose_refinement.h"
 #include "online/search/shape_search.h"
+#include "online/stereo/stereo_scale.h"
+#include <opencv2/calib3d.hpp>
 
 namespace fs = std::filesystem;
 using namespace protofind;
@@ -32,7 +34,9 @@ namespace {
 struct Options {
   std::vector<fs::path> packs;
   fs::path calib, bop, overlay;
-  std::string input;
+  fs::path stereo_calib;  // extrinsics.yml of stereo_calib; --calib is then its intrinsics.yml
+  std::string input, right;
+  std::string calib_units = "m";
   SearchOptions search;
   double roll_min_deg = 0, roll_max_deg = 0;
   int threads = 0;
@@ -133,6 +137,16 @@ int Run(const Options& o) {
     pack_names.push_back(p.string());
   }
   FrameSource frames(o.input);
+  std::unique_ptr<FrameSource> right_frames;
+  if (!o.right.empty()) {
+    if (o.stereo_calib.empty()) throw UsageError("--right needs --stereo-calib (the pair's extrinsics.yml)");
+    right_frames = std::make_unique<FrameSource>(o.right);
+  }
+  const double units_per_metre = o.calib_units == "m" ? 1.0 : o.calib_units == "cm" ? 100.0 : o.calib_units == "mm" ? 1000.0 : 0.0;
+  if (units_per_metre == 0) throw UsageError("--calib-units: '" + o.calib_units + "' is not m, cm or mm");
+  std::optional<StereoCalibration> stereo;
+  cv::Mat map_lx, map_ly, map_rx, map_ry;
+  cv::Mat right_frame;
   cv::Mat frame;
   std::string name;
   int im_id = 0;
@@ -146,6 +160,39 @@ int Run(const Options& o) {
   std::size_t total = 0;
   double total_time = 0;
   while (frames.Next(&frame, &name, &im_id)) {
+    if (right_frames) {
+      std::string right_name;
+      int right_id = 0;
+      if (!right_frames->Next(&right_frame, &right_name, &right_id)) throw InputError(o.right + ": fewer right frames than left ones");
+      if (right_frame.size() != frame.size()) throw InputError(right_name + ": the right frame's size differs from the left's");
+      if (!stereo) {
+        stereo = ReadStereoCalibration(o.calib, o.stereo_calib, units_per_metre, {frame.cols, frame.rows});
+        if (!stereo->rectified) {
+          // An unrectified pair: the rectification maps, once.
+          auto to_cv = [](const Eigen::MatrixXd& m) {
+            cv::Mat c(int(m.rows()), int(m.cols()), CV_64F);
+            for (int i = 0; i < c.rows; ++i)
+              for (int j = 0; j < c.cols; ++j) c.at<double>(i, j) = m(i, j);
+            return c;
+          };
+          auto k = [](const CameraIntrinsics& c) { cv::Mat m = (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1); return m; };
+          cv::initUndistortRectifyMap(k(stereo->left.camera), cv::Mat(stereo->left.distortion), to_cv(stereo->R1), to_cv(stereo->P1), frame.size(),
+                                      CV_32FC1, map_lx, map_ly);
+          cv::initUndistortRectifyMap(k(stereo->right.camera), cv::Mat(stereo->right.distortion), to_cv(stereo->R2), to_cv(stereo->P2),
+                                      frame.size(), CV_32FC1, map_rx, map_ry);
+          PF_LOG_INFO("{}: an unrectified pair; rectifying every frame", o.stereo_calib.string());
+        }
+        calib = CameraCalibration{stereo->rectified_camera(), {}};
+        for (std::size_t i = 0; i < packs.size(); ++i) CheckCamera(packs[i]->camera, calib->camera, pack_names[i], o.calib.string() + " (rectified)");
+      }
+      if (!map_lx.empty()) {
+        cv::Mat a, b;
+        cv::remap(frame, a, map_lx, map_ly, cv::INTER_LINEAR);
+        cv::remap(right_frame, b, map_rx, map_ry, cv::INTER_LINEAR);
+        frame = a;
+        right_frame = b;
+      }
+    }
     if (!calib) {
       calib = ReadCameraCalibration(o.calib, std::make_pair(frame.cols, frame.rows));
       if (calib->has_distortion()) PF_LOG_WARN("{}: distortion is not removed yet; frames are used as they are", o.calib.string());
@@ -165,6 +212,9 @@ int Run(const Options& o) {
     gp.min_contrast = o.search.min_contrast;
     const auto pyramid = BuildGradientPyramid(frame, gp);
     std::vector<std::pair<std::size_t, Match>> found;
+    std::vector<GradientLevel> right_pyramid;
+    if (stereo) right_pyramid = BuildGradientPyramid(right_frame, GradientPyramidOptions{1, o.search.min_contrast});
+    std::vector<StereoScale> scales;
     std::vector<RefinedPose> refined;
     for (std::size_t pi = 0; pi < packs.size(); ++pi) {
       for (const auto& m : Search(*packs[pi], pyramid, search)) {
@@ -179,6 +229,18 @@ int Run(const Options& o) {
           for (const auto& f : view.features) points.push_back({f.point_m.cast<double>(), double(f.angle) + m.rotation_rad});
           r = RefinePose(points, pyramid[0], packs[pi]->camera, m.camera_from_object);
         }
+        StereoScale sc;
+        if (stereo) {
+          const auto& view = packs[pi]->models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)];
+          std::vector<Eigen::Vector3d> pts;
+          std::vector<double> angles;
+          for (const auto& f : view.features) {
+            pts.push_back(f.point_m.cast<double>());
+            angles.push_back(double(f.angle) + m.rotation_rad);
+          }
+          sc = MeasureStereoScale(pts, angles, r.camera_from_object, right_pyramid[0], calib->camera, stereo->baseline_m);
+        }
+        scales.push_back(sc);
         refined.push_back(r);
       }
     }
@@ -190,6 +252,7 @@ int Run(const Options& o) {
     for (std::size_t fi = 0; fi < found.size(); ++fi) {
       const auto& [pi, m] = found[fi];
       const RefinedPose& rp = refined[fi];
+      const StereoScale& sc = scales[fi];
       if (pi != last_pack) {
         model_offset = 0;
         for (std::size_t q = 0; q < pi; ++q) model_offset += int(packs[q]->models.size());
@@ -221,6 +284,16 @@ int Run(const Options& o) {
                              {"refine_rms_px", rp.rms_px},
                              {"covariance", covariance},
                              {"time_s", seconds}};
+      if (sc.ok) {
+        const Eigen::Vector3d ts = sc.camera_from_object.translation();
+        line["stereo"] = {{"disparity_px", sc.disparity_px}, {"scale", sc.scale}, {"scale_sigma", sc.scale_sigma}, {"score", sc.score}};
+        // The pose in metres is the stereo one; the monocular one stays beside it.
+        line["t_mono_m"] = line["t_m"];
+        line["t_m"] = {ts.x(), ts.y(), ts.z()};
+        line["scale"] = sc.scale;
+      } else if (stereo) {
+        line["stereo"] = nullptr;  // the edges were not found again in the right image
+      }
       std::cout << line.dump() << "\n";
       Detection d;
       d.scene_id = o.scene_id;
@@ -228,7 +301,8 @@ int Run(const Options& o) {
       d.obj_id = obj_id;
       d.score = rp.score;
       d.R = r;
-      d.t_mm = 1000 * t;
+      d.t_mm = 1000 * (sc.ok ? Eigen::Vector3d(sc.camera_from_object.translation()) : t);
+      if (sc.ok) d.scale = sc.scale;
       d.time_s = seconds;
       bop.push_back(d);
       if (!overlay.empty()) DrawOverlay(&overlay, *packs[pi], m);
@@ -258,7 +332,10 @@ int main(int argc, char** argv) {
               app.add_option("--packs", o->packs, "view packs (.h5) of build-views")->required();
               app.add_option("--calib", o->calib, "camera calibration: OpenCV FileStorage (YAML/XML) or ROS camera_info YAML")->required();
               app.add_option("--input", o->input, "an image, a folder of images, a pattern (img_%04d.png), a video or a camera number")->required();
-              app.add_option("--bop", o->bop, "also write the detections as BOP CSV");
+              app.add_option("--right", o->right, "right frames of a stereo pair (same kinds as --input)");
+              app.add_option("--stereo-calib", o->stereo_calib, "the pair's extrinsics.yml (R T R1 R2 P1 P2 Q); --calib is then intrinsics.yml (M1 D1 M2 D2)");
+              app.add_option("--calib-units", o->calib_units, "unit of T in --stereo-calib: m, cm or mm")->capture_default_str();
+              app.add_option("--bop", o->bop, "also write the detections as BOP CSV (stereo poses when there are)");
               app.add_option("--overlay", o->overlay, "write each frame with the matched edges drawn over it here");
               app.add_option("--min-score", o->search.min_score, "lowest score of a match")->capture_default_str()->check(CLI::Range(0.0, 1.0));
               app.add_option("--greediness", o->search.greediness, "0: thorough, 1: fast")->capture_default_str()->check(CLI::Range(0.0, 1.0));

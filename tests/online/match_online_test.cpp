@@ -2,6 +2,8 @@
 // matched and evaluated; and every bad-input path giving a clear message and exit code.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <opencv2/core/persistence.hpp>
 
 #include "common/files.h"
@@ -116,6 +118,47 @@ TEST(MatchOnline, BadInputGivesClearMessages) {
   expect(d.Args(pack, calib, (d.dir / "frames").string()), 3, "000000.png");
   expect(d.Args(pack, calib, (d.dir / "nothing_here").string()), 3, "nothing_here");
   expect(d.Args(pack, calib, image) + " --min-score 2", 2, "min-score");
+}
+
+TEST(MatchOnline, StereoPairGivesTheObjectsTrueSize) {
+  Data& d = Shared();
+  // The object is 20% larger than its model: the monocular match puts it 20% too near, so the
+  // scenes stand farther than the pack's nearest views (0.45 m x 1.2).
+  std::string range = kRange;
+  range.replace(range.find("distance_min_m: 0.45"), 20, "distance_min_m: 0.56");
+  range.replace(range.find("distance_max_m: 0.6"), 19, "distance_max_m: 0.64");
+  WriteFileAtomic(d.dir / "far.yaml", range);
+  auto r = testing::RunCommand(d.pf + "render-scenes --models " + (d.dir / "manifest.json").string() + " --pose-range " +
+                               (d.dir / "far.yaml").string() + " --out " + (d.dir / "stereo").string() +
+                               " --frames 4 --clutter 1 --scale-range 1.2 1.2 --max-offset 0.15 --stereo");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string calib = " --calib " + (d.dir / "stereo/calibration/intrinsics.yml").string() + " --stereo-calib " +
+                            (d.dir / "stereo/calibration/extrinsics.yml").string();
+  const std::string frames = " --input " + (d.dir / "stereo/test/000001/rgb").string() + " --right " + (d.dir / "stereo/test/000001/rgb_right").string();
+  r = testing::RunCommand(d.mo + "--packs " + (d.dir / "pack.h5").string() + calib + frames);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::vector<double> scales;
+  std::istringstream in(r.output);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] != '{') continue;
+    const auto j = nlohmann::json::parse(line);
+    if (!j["stereo"].is_object()) continue;
+    scales.push_back(j["stereo"]["scale"].get<double>());
+    EXPECT_GT(j["stereo"]["scale_sigma"].get<double>(), 0.0);
+    // The stereo translation is the monocular one times the scale.
+    EXPECT_NEAR(j["t_m"][2].get<double>(), scales.back() * j["t_mono_m"][2].get<double>(), 1e-9);
+  }
+  ASSERT_GE(scales.size(), 3u) << r.output;
+  std::sort(scales.begin(), scales.end());
+  EXPECT_NEAR(scales[scales.size() / 2], 1.2, 0.06) << "median scale of " << scales.size();
+  // A baseline in the wrong unit is refused.
+  r = testing::RunCommand(d.mo + "--packs " + (d.dir / "pack.h5").string() + calib + frames + " --calib-units mm");
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("--calib-units"), std::string::npos) << r.output;
+  r = testing::RunCommand(d.mo + "--packs " + (d.dir / "pack.h5").string() + " --calib " + (d.dir / "stereo/calibration/camera.yml").string() +
+                          frames);
+  EXPECT_EQ(r.exit_code, 2) << "--right without --stereo-calib: " << r.output;
 }
 
 }  // namespace
