@@ -15,6 +15,19 @@ struct Prepared {
 
 Eigen::Vector2d Project(const CameraIntrinsics& k, const Eigen::Vector3d& c) { return {k.fx * c.x() / c.z() + k.cx, k.fy * c.y() / c.z() + k.cy}; }
 
+// Where an edge point falls under `pose` and its edge normal there; false behind the camera or
+// when the edge is seen end-on.
+bool ProjectEdge(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const Prepared& p, Eigen::Vector3d* c, Eigen::Vector2d* u,
+                 Eigen::Vector2d* n) {
+  *c = pose * p.point;
+  if (c->z() <= 1e-6) return false;
+  *u = Project(k, *c);
+  const Eigen::Vector2d tangent = Project(k, pose * (p.point + 1e-3 * p.tangent)) - *u;
+  if (tangent.norm() < 1e-9) return false;
+  *n = Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
+  return true;
+}
+
 // Gradient magnitude at a pixel with a direction compatible with `normal`, else 0.
 double EdgeStrength(const GradientLevel& g, int x, int y, const Eigen::Vector2d& normal, double min_cos) {
   if (x < 0 || y < 0 || x >= g.magnitude.cols || y >= g.magnitude.rows || !g.bins.at<uchar>(y, x)) return 0;
@@ -52,12 +65,9 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
     double sum_w = 0, sum_we2 = 0;
     int used = 0;
     for (const auto& p : prepared) {
-      const Eigen::Vector3d c = pose * p.point;
-      if (c.z() <= 1e-6) continue;
-      const Eigen::Vector2d u = Project(k, c);
-      const Eigen::Vector2d tangent = Project(k, pose * (p.point + 1e-3 * p.tangent)) - u;
-      if (tangent.norm() < 1e-9) continue;
-      const Eigen::Vector2d n = Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
+      Eigen::Vector3d c;
+      Eigen::Vector2d u, n;
+      if (!ProjectEdge(k, pose, p, &c, &u, &n)) continue;
       // The nearest compatible edge along the normal (a local maximum of the gradient
       // magnitude), then sub-pixel: the strongest edge in range may be another one.
       double best = 0;
@@ -124,13 +134,11 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
   // The score at the refined pose: edge points on image edges of their direction.
   double sum = 0;
   for (const auto& p : prepared) {
-    const Eigen::Vector3d c = pose * p.point;
-    if (c.z() <= 1e-6) continue;
-    const Eigen::Vector2d u = Project(k, c);
-    const Eigen::Vector2d tangent = Project(k, pose * (p.point + 1e-3 * p.tangent)) - u;
+    Eigen::Vector3d c;
+    Eigen::Vector2d u, n;
+    if (!ProjectEdge(k, pose, p, &c, &u, &n)) continue;
     const int x = int(std::lround(u.x())), y = int(std::lround(u.y()));
-    if (tangent.norm() < 1e-9 || x < 0 || y < 0 || x >= level.angle.cols || y >= level.angle.rows || !level.bins.at<uchar>(y, x)) continue;
-    const Eigen::Vector2d n = Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
+    if (x < 0 || y < 0 || x >= level.angle.cols || y >= level.angle.rows || !level.bins.at<uchar>(y, x)) continue;
     const double a = level.angle.at<float>(y, x);
     sum += std::abs(std::cos(a) * n.x() + std::sin(a) * n.y());
   }
