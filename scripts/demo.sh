@@ -71,8 +71,9 @@ PY
 "$pf" --log-level warn render-scenes --models "$out/scene_model.json" --out "$out/scene" --pose-range "$out/table_world.yaml" \
   --frames 4 --stereo --occlusion 0.2 | sed 's/^/  /'
 echo
-echo "== 7. match-online: the view pack on the scene's left images"
-"$build/online/match-online" --log-level warn --packs "$out/mug_views.h5" --calib "$out/scene/calibration/camera.yml" \
+echo "== 7. match-online: the view pack on the scene's stereo pairs (metric scale from the right image)"
+"$build/online/match-online" --log-level warn --packs "$out/mug_views.h5" --calib "$out/scene/calibration/intrinsics.yml" \
+  --stereo-calib "$out/scene/calibration/extrinsics.yml" --right "$out/scene/test/000001/rgb_right" \
   --input "$out/scene/test/000001/rgb" --num-matches 1 --obj-id 1 --bop "$out/detections.csv" --overlay "$out/overlay" > "$out/detections.jsonl"
 python3 - "$out/detections.jsonl" <<'PY'
 import json, sys
@@ -83,10 +84,11 @@ for line in open(sys.argv[1]):
         best[d["im_id"]] = d
 for im, d in sorted(best.items()):
     t = d["t_m"]
+    scale = f'scale {d["stereo"]["scale"]:.3f}' if d.get("stereo") else "no stereo scale"
     print(f'  frame {im}: {d["model"]}  score {d["score"]:.2f}  at ({d["x_px"]:.0f}, {d["y_px"]:.0f}) px, '
-          f'{t[2]:.2f} m away, {d["time_s"]*1000:.0f} ms')
+          f'{t[2]:.2f} m away, {scale}, {d["time_s"]*1000:.0f} ms')
 PY
-"$pf" eval --gt "$out/scene" --detections "$out/detections.csv" --min-visible 0.1 | sed 's/^/  /' | tail -4
+"$pf" eval --gt "$out/scene" --detections "$out/detections.jsonl" --min-visible 0.1 | sed 's/^/  /' | tail -5
 echo
 echo "== outputs"
 echo "  database:      $out/database (truth in truth.json)"
