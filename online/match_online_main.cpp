@@ -218,7 +218,6 @@ int Run(const Options& o) {
     std::vector<RefinedPose> refined;
     for (std::size_t pi = 0; pi < packs.size(); ++pi) {
       for (const auto& m : Search(*packs[pi], pyramid, search)) {
-        found.emplace_back(pi, m);
         RefinedPose r;
         r.camera_from_object = m.camera_from_object;
         r.score = m.score;
@@ -228,7 +227,11 @@ int Run(const Options& o) {
           std::vector<EdgePoint> points;
           for (const auto& f : view.features) points.push_back({f.point_m.cast<double>(), double(f.angle) + m.rotation_rad});
           r = RefinePose(points, pyramid[0], packs[pi]->camera, m.camera_from_object);
+          // The score is recomputed at the refined pose, on the full image; a match whose edges
+          // do not hold up there is dropped.
+          if (r.score < o.search.min_score) continue;
         }
+        found.emplace_back(pi, m);
         StereoScale sc;
         if (stereo) {
           const auto& view = packs[pi]->models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)];
