@@ -11,6 +11,8 @@
 
 #include "common/error.h"
 #include "common/files.h"
+#include "common/hash.h"
+#include "common/version.h"
 #include "common/json_file.h"
 #include "formats/detections.h"
 #include "formats/mesh_io.h"
@@ -288,8 +290,15 @@ nlohmann::json Evaluate(const EvalOptions& o) {
       }
     }
   }
-  nlohmann::json report = {{"format", "protofind-eval"}, {"format_version", 1}, {"gt", fs::absolute(o.gt).string()},
-                           {"detections_file", fs::absolute(o.detections).string()}, {"images", images.size()}};
+  nlohmann::json report = {{"format", "protofind-eval"},
+                           {"format_version", 1},
+                           {"tool_version", kVersion},
+                           {"gt", fs::absolute(o.gt).string()},
+                           {"detections_file", fs::absolute(o.detections).string()},
+                           {"detections_sha256", Sha256File(o.detections)},
+                           {"split", split.filename().string()},
+                           {"min_visible", o.min_visible},
+                           {"images", images.size()}};
   Tally all;
   nlohmann::json per = nlohmann::json::object();
   for (const auto& [obj, t] : tallies) {
