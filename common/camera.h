@@ -5,6 +5,8 @@
 // is read or written.
 #include <nlohmann/json.hpp>
 
+#include <Eigen/Core>
+
 #include <string>
 
 namespace protofind {
@@ -19,6 +21,8 @@ struct CameraIntrinsics {
   // The camera of pyramid level `level` (images 2^level times smaller, as cv::pyrDown makes
   // them): the intrinsics scaled about the pixel centres.
   CameraIntrinsics AtLevel(int level) const;
+  // The pixel of a point in camera coordinates (z > 0), x right and y down.
+  Eigen::Vector2d Project(const Eigen::Vector3d& c) const { return {fx * c.x() / c.z() + cx, fy * c.y() / c.z() + cy}; }
 };
 
 struct PoseRange {

@@ -128,7 +128,8 @@ PoseRange DerivePoseRange(const WorldDescription& w, const std::string& where) {
           const Eigen::Vector3d centre = base + Eigen::Vector3d(0, 0, 0.5 * w.object_height_m);
           const Eigen::Vector3d c = world_from_camera.transpose() * (centre - w.camera_position_m);
           if (c.z() <= 0) continue;
-          const double u = w.camera.fx * c.x() / c.z() + w.camera.cx, v = w.camera.fy * c.y() / c.z() + w.camera.cy;
+          const Eigen::Vector2d px = w.camera.Project(c);
+          const double u = px.x(), v = px.y();
           if (u < 0 || v < 0 || u >= w.camera.width || v >= w.camera.height) continue;  // not in the picture
           seen++;
           const Eigen::Vector3d to_camera = w.camera_position_m - centre;
@@ -136,8 +137,8 @@ PoseRange DerivePoseRange(const WorldDescription& w, const std::string& where) {
           const double lat = std::asin(std::clamp(to_camera.z() / d, -1.0, 1.0));
           // Roll: the angle between image-up and the object's +z as the camera sees it there.
           const Eigen::Vector3d c2 = world_from_camera.transpose() * (centre + Eigen::Vector3d(0, 0, 0.01) - w.camera_position_m);
-          const double u2 = w.camera.fx * c2.x() / c2.z() + w.camera.cx, v2 = w.camera.fy * c2.y() / c2.z() + w.camera.cy;
-          const double roll = std::atan2(u2 - u, -(v2 - v));
+          const Eigen::Vector2d up = w.camera.Project(c2) - px;
+          const double roll = std::atan2(up.x(), -up.y());
           lat_lo = std::min(lat_lo, lat);
           lat_hi = std::max(lat_hi, lat);
           d_lo = std::min(d_lo, d);
@@ -204,6 +205,11 @@ PoseRange ReadPoseRange(const fs::path& path) {
   }
   if (!doc.is_object()) throw InputError(where + ": expected a pose range (an object of fields)");
   if (doc.contains("places")) return DerivePoseRange(ReadWorldDescription(doc, where), where);
+  return PoseRangeFromJson(doc, where);
+}
+
+PoseRange PoseRangeFromJson(const nlohmann::json& doc, const std::string& where) {
+  if (!doc.is_object()) throw InputError(where + ": expected a pose range (an object of fields)");
   static const std::set<std::string> kFields = {"longitude_min_deg", "longitude_max_deg", "latitude_min_deg",
                                                 "latitude_max_deg",  "roll_min_deg",      "roll_max_deg",
                                                 "distance_min_m",    "distance_max_m",    "camera"};

@@ -52,6 +52,8 @@ PoseRange DerivePoseRange(const WorldDescription& world, const std::string& wher
 
 // Either form.
 PoseRange ReadPoseRange(const std::filesystem::path& path);
+// The direct form as JSON (what PoseRange::ToJson writes, and what a view pack stores).
+PoseRange PoseRangeFromJson(const nlohmann::json& doc, const std::string& where);
 // Writes the JSON form (through a temporary name).
 void WritePoseRange(const std::filesystem::path& path, const PoseRange& range);
 

@@ -1,5 +1,9 @@
 #include "formats/view_pack.h"
 
+#include <nlohmann/json.hpp>
+
+#include "formats/pose_range_io.h"
+
 #include <hdf5.h>
 
 #include <algorithm>
@@ -296,6 +300,12 @@ ViewPack ReadViewPack(const fs::path& path) {
     pack.models.push_back(std::move(m));
   }
   return pack;
+}
+
+PoseRange PackPoseRange(const ViewPack& pack, const std::string& where) {
+  const nlohmann::json doc = nlohmann::json::parse(pack.pose_range_json, nullptr, false);
+  if (doc.is_discarded()) throw InputError(where + ": the pack's pose_range attribute is not JSON");
+  return PoseRangeFromJson(doc, where + ": pose_range");
 }
 
 }  // namespace protofind

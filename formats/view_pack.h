@@ -23,6 +23,8 @@
 #include <string>
 #include <vector>
 
+#include "common/camera.h"
+
 namespace protofind {
 
 inline constexpr int kViewPackFormatVersion = 1;
@@ -55,5 +57,7 @@ struct ViewPack {
 void WriteViewPack(const std::filesystem::path& path, const ViewPack& pack);
 // InputError naming the file and what is wrong.
 ViewPack ReadViewPack(const std::filesystem::path& path);
+// The pose range (with the camera) the pack was built for; InputError naming `where`.
+PoseRange PackPoseRange(const ViewPack& pack, const std::string& where);
 
 }  // namespace protofind

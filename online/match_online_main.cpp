@@ -116,8 +116,8 @@ void DrawOverlay(cv::Mat* image, const SearchModels& models, const Match& m) {
   const CameraIntrinsics& k = models.camera;
   const Eigen::Matrix3d r = PlacementRotation(k, m.x, m.y, m.rotation_rad);
   for (const auto& f : view.features) {
-    const Eigen::Vector3d q = r * Eigen::Vector3d(scale * f.dx / k.fx, scale * f.dy / k.fy, 1.0);
-    const cv::Point2d p(k.fx * q.x() / q.z() + k.cx, k.fy * q.y() / q.z() + k.cy);
+    const Eigen::Vector2d u = PlaceFeature(k, r, f, scale);
+    const cv::Point2d p(u.x(), u.y());
     cv::circle(*image, p, std::max(1, int(scale / 2)), {40, 230, 40}, cv::FILLED, cv::LINE_AA);
   }
   cv::rectangle(*image, m.box, {0, 200, 255}, 1);
@@ -136,6 +136,19 @@ int Run(const Options& o) {
     packs.push_back(std::make_unique<SearchModels>(ReadViewPack(p), p.string()));
     pack_names.push_back(p.string());
   }
+  // The pyramid every frame needs: down to the coarsest level any pack stores. And each pack's
+  // first model in the numbering of obj_ids.
+  GradientPyramidOptions gp;
+  gp.levels = 1;
+  gp.min_contrast = o.search.min_contrast;
+  std::vector<int> first_model;
+  int models_so_far = 0;
+  for (const auto& p : packs) {
+    first_model.push_back(models_so_far);
+    models_so_far += int(p->models.size());
+    for (const auto& m : p->models) gp.levels = std::max(gp.levels, m.levels.back().level + 1);
+  }
+  if (o.search.levels > 0) gp.levels = o.search.levels;
   FrameSource frames(o.input);
   std::unique_ptr<FrameSource> right_frames;
   if (!o.right.empty()) {
@@ -203,13 +216,6 @@ int Run(const Options& o) {
                        std::to_string(calib->camera.width) + "x" + std::to_string(calib->camera.height));
     }
     const auto start = std::chrono::steady_clock::now();
-    int levels = 1;
-    for (const auto& p : packs)
-      for (const auto& m : p->models) levels = std::max(levels, m.levels.back().level + 1);
-    if (o.search.levels > 0) levels = o.search.levels;
-    GradientPyramidOptions gp;
-    gp.levels = levels;
-    gp.min_contrast = o.search.min_contrast;
     const auto pyramid = BuildGradientPyramid(frame, gp);
     std::vector<std::pair<std::size_t, Match>> found;
     std::vector<GradientLevel> right_pyramid;
@@ -221,9 +227,9 @@ int Run(const Options& o) {
         RefinedPose r;
         r.camera_from_object = m.camera_from_object;
         r.score = m.score;
+        const auto& view = packs[pi]->models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)];
         if (o.refine) {
           // The matched view's edge points, pulled onto the full-resolution image edges.
-          const auto& view = packs[pi]->models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)];
           std::vector<EdgePoint> points;
           for (const auto& f : view.features) points.push_back({f.point_m.cast<double>(), double(f.angle) + m.rotation_rad});
           r = RefinePose(points, pyramid[0], packs[pi]->camera, m.camera_from_object);
@@ -234,7 +240,6 @@ int Run(const Options& o) {
         found.emplace_back(pi, m);
         StereoScale sc;
         if (stereo) {
-          const auto& view = packs[pi]->models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)];
           std::vector<Eigen::Vector3d> pts;
           std::vector<double> angles;
           for (const auto& f : view.features) {
@@ -250,19 +255,12 @@ int Run(const Options& o) {
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     total_time += seconds;
     cv::Mat overlay = o.overlay.empty() ? cv::Mat() : frame.clone();
-    int model_offset = 0;
-    std::size_t last_pack = 0;
     for (std::size_t fi = 0; fi < found.size(); ++fi) {
       const auto& [pi, m] = found[fi];
       const RefinedPose& rp = refined[fi];
       const StereoScale& sc = scales[fi];
-      if (pi != last_pack) {
-        model_offset = 0;
-        for (std::size_t q = 0; q < pi; ++q) model_offset += int(packs[q]->models.size());
-        last_pack = pi;
-      }
       const auto& model = packs[pi]->models[std::size_t(m.model)];
-      const int global = (pi == 0 ? 0 : model_offset) + m.model;
+      const int global = first_model[pi] + m.model;
       const int obj_id = o.obj_id > 0 ? o.obj_id : global < int(o.obj_ids.size()) ? o.obj_ids[std::size_t(global)] : global + 1;
       const Eigen::Matrix3d r = rp.camera_from_object.linear();
       const Eigen::Vector3d t = rp.camera_from_object.translation();

@@ -6,6 +6,7 @@
 //     Open3D is installed (bar: ours 2x faster at equal or better error);
 //  3. morph quality at eps = 0.5 over in-class pairs: Chamfer distance of the morph to source and
 //     destination as a share of source-to-destination (bar: each in [35%, 65%]), collapsed faces.
+//   bench_align [TRIALS] [morph]   ("morph": section 3 only; PROTOFIND_BENCH_VERBOSE=1 prints every pair)
 #include <tbb/global_control.h>
 
 #include <chrono>

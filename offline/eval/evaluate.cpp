@@ -228,8 +228,10 @@ nlohmann::json Evaluate(const EvalOptions& o) {
   for (const auto& [key, img] : images) {
     std::set<int> ids;
     for (const auto& g : img.gt) ids.insert(g.obj_id);
-    for (const auto& [gk, list] : groups) {
-      if (std::get<0>(gk) == key.first && std::get<1>(gk) == key.second) ids.insert(std::get<2>(gk));
+    // The groups of this image are contiguous in the map: (scene, image, object) order.
+    for (auto it = groups.lower_bound({key.first, key.second, 0});
+         it != groups.end() && std::get<0>(it->first) == key.first && std::get<1>(it->first) == key.second; ++it) {
+      ids.insert(std::get<2>(it->first));
     }
     for (int obj : ids) {
       const ObjectInfo& oi = objects.at(obj);

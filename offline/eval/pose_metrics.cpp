@@ -44,12 +44,11 @@ PoseMetrics::~PoseMetrics() = default;
 
 PoseErrors PoseMetrics::Errors(const Eigen::Isometry3d& est, const Eigen::Isometry3d& gt, const CameraIntrinsics& k) const {
   PoseErrors e;
-  auto project = [&](const Eigen::Vector3d& c) { return Eigen::Vector2d(k.fx * c.x() / c.z() + k.cx, k.fy * c.y() / c.z() + k.cy); };
   std::vector<Eigen::Vector3d> moved(model_.points_mm.size());
   std::vector<Eigen::Vector2d> moved_px(model_.points_mm.size());
   for (std::size_t i = 0; i < moved.size(); ++i) {
     moved[i] = est * model_.points_mm[i];
-    moved_px[i] = project(moved[i]);
+    moved_px[i] = k.Project(moved[i]);
   }
   e.mssd_mm = e.mspd_px = e.rotation_deg = std::numeric_limits<double>::infinity();
   for (const auto& s : model_.symmetries) {
@@ -58,7 +57,7 @@ PoseErrors PoseMetrics::Errors(const Eigen::Isometry3d& est, const Eigen::Isomet
     for (std::size_t i = 0; i < moved.size(); ++i) {
       const Eigen::Vector3d q = g * model_.points_mm[i];
       mssd = std::max(mssd, (moved[i] - q).norm());
-      mspd = std::max(mspd, (moved_px[i] - project(q)).norm());
+      mspd = std::max(mspd, (moved_px[i] - k.Project(q)).norm());
     }
     e.mssd_mm = std::min(e.mssd_mm, mssd);
     e.mspd_px = std::min(e.mspd_px, mspd);

@@ -20,7 +20,7 @@ struct ThumbnailOptions {
   Eigen::Vector3d frame_center = Eigen::Vector3d::Zero();
 };
 
-// Writes an 8-bit picture as PNG through a temporary name; OutputError naming the path.
+// Writes a picture (8 or 16 bit) as PNG through a temporary name; OutputError naming the path.
 void WritePng(const std::filesystem::path& path, const cv::Mat& image);
 
 // A shaded, orthographic picture of the whole mesh, fitted to the frame (BGR, 8 bit).

@@ -20,6 +20,7 @@
 #include "offline/align/surface_distance.h"
 #include "offline/database/kitchen.h"
 #include "offline/database/shapes.h"
+#include "offline/render/thumbnail.h"
 #include "offline/scenes/scene_renderer.h"
 #include "offline/sources/fetch.h"
 #include "offline/sources/load_options.h"
@@ -123,11 +124,6 @@ nlohmann::json RowMajor(const Eigen::Matrix3d& m) {
   return j;
 }
 
-void WriteImage(const fs::path& path, const cv::Mat& image) {
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", image, png)) throw OutputError(path.string() + ": cannot encode the image");
-  WriteFileAtomic(path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
-}
 
 // Linear colour -> what a camera writes: blur, noise, gamma, 8 bit.
 cv::Mat Develop(const cv::Mat& linear, const RenderScenesOptions& o, std::uint64_t seed, bool grey) {
@@ -390,22 +386,22 @@ RenderScenesSummary RenderScenes(const RenderScenesOptions& o, const std::string
     const cv::Mat target_alone = SceneRenderer({t}).Render(camera_from_world, cam, {}, 0, false).ids == target_id;
     char stem[32];
     std::snprintf(stem, sizeof(stem), "%06d", frame);
-    WriteImage(scene_dir / image_kind / (std::string(stem) + ".png"), Develop(left.colour, o, o.seed * 31 + std::uint64_t(frame), o.grey));
+    WritePng(scene_dir / image_kind / (std::string(stem) + ".png"), Develop(left.colour, o, o.seed * 31 + std::uint64_t(frame), o.grey));
     cv::Mat depth16;
     left.depth.convertTo(depth16, CV_16U, 1000.0 / kDepthScale);
-    WriteImage(scene_dir / "depth" / (std::string(stem) + ".png"), depth16);
+    WritePng(scene_dir / "depth" / (std::string(stem) + ".png"), depth16);
     const cv::Mat visible = left.ids == target_id;
-    WriteImage(scene_dir / "mask_visib" / (std::string(stem) + "_000000.png"), visible);
+    WritePng(scene_dir / "mask_visib" / (std::string(stem) + "_000000.png"), visible);
     if (o.stereo) {
       Eigen::Isometry3d right_from_left = Eigen::Isometry3d::Identity();
       right_from_left.translation() = Eigen::Vector3d(-o.baseline_m, 0, 0);
       const RenderedImages right = scene.Render(right_from_left * camera_from_world, cam, lights);
-      WriteImage(scene_dir / (image_kind + "_right") / (std::string(stem) + ".png"),
+      WritePng(scene_dir / (image_kind + "_right") / (std::string(stem) + ".png"),
                  Develop(right.colour, o, o.seed * 31 + std::uint64_t(frame) + 0x5bd1e995ull, o.grey));
       cv::Mat right16;
       right.depth.convertTo(right16, CV_16U, 1000.0 / kDepthScale);
-      WriteImage(scene_dir / "depth_right" / (std::string(stem) + ".png"), right16);
-      WriteImage(scene_dir / "mask_visib_right" / (std::string(stem) + "_000000.png"), cv::Mat(right.ids == target_id));
+      WritePng(scene_dir / "depth_right" / (std::string(stem) + ".png"), right16);
+      WritePng(scene_dir / "mask_visib_right" / (std::string(stem) + "_000000.png"), cv::Mat(right.ids == target_id));
     }
 
     const Eigen::Isometry3d camera_from_target = camera_from_world * world_from_target;

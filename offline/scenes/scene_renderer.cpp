@@ -15,6 +15,7 @@ struct SceneRenderer::Impl {
   EmbreeScene embree;
   RTCScene scene = nullptr;
   std::vector<Mesh> world_meshes;  // per geometry id, in the world frame
+  std::vector<Eigen::Isometry3d> object_from_world;  // per geometry id, for the textures
 };
 
 namespace {
@@ -68,6 +69,7 @@ SceneRenderer::SceneRenderer(std::vector<SceneObject> objects) : objects_(std::m
     Mesh w = o.mesh;
     TransformMesh(Eigen::Affine3d(o.world_from_object.matrix()), &w);
     impl_->embree.Add(w, unsigned(impl_->world_meshes.size()));
+    impl_->object_from_world.push_back(o.world_from_object.inverse());
     impl_->world_meshes.push_back(std::move(w));
   }
   impl_->embree.Commit();
@@ -130,7 +132,7 @@ RenderedImages SceneRenderer::Render(const Eigen::Isometry3d& camera_from_world,
         rtcOccluded1(impl_->scene, &ctx, &shadow);
         if (shadow.tfar >= 0.f) light += l.intensity * lambert;
       }
-      const Eigen::Vector3d p_object = o.world_from_object.inverse() * p;
+      const Eigen::Vector3d p_object = impl_->object_from_world[hit.geometry] * p;
       const float t = Texture(o, p_object);
       c = {float(o.albedo.z() * t * light), float(o.albedo.y() * t * light), float(o.albedo.x() * t * light)};
     }

@@ -332,19 +332,21 @@ std::optional<LoadedModel> PlanModelOf(const nlohmann::json& entry, std::size_t 
     return std::nullopt;
   }
   const ViewSamplingOptions s = SamplingFor(o, 0);
+  std::vector<std::size_t> counts;  // views per level
+  for (int l = 0; l < o.levels; ++l) counts.push_back(CountViews(range, m.radius, s, l));
   int finest = o.finest_level;
   if (finest < 0) {
     // The finest level within the budget; when none is, the coarsest level alone, unless even
     // that is far beyond it (then the model is almost surely in the wrong unit).
     finest = o.levels - 1;
     for (int l = 0; l < o.levels; ++l) {
-      if (CountViews(range, m.radius, s, l) <= o.max_views_per_level) {
+      if (counts[std::size_t(l)] <= o.max_views_per_level) {
         finest = l;
         break;
       }
     }
   }
-  const std::size_t views = CountViews(range, m.radius, s, finest);
+  const std::size_t views = counts[std::size_t(finest)];
   const std::size_t limit = o.finest_level < 0 ? 10 * o.max_views_per_level : o.max_views_per_level;
   if (views > limit) {
     PF_LOG_WARN("{}: left out: level {} would need {} views (limit {} from --max-views-per-level); wrong units, or raise --levels / "
@@ -357,7 +359,7 @@ std::optional<LoadedModel> PlanModelOf(const nlohmann::json& entry, std::size_t 
                 views, o.max_views_per_level);
   }
   m.finest_level = finest;
-  for (int l = finest; l < o.levels; ++l) m.level_views.push_back(CountViews(range, m.radius, s, l));
+  m.level_views.assign(counts.begin() + finest, counts.end());
   return lm;
 }
 
@@ -385,8 +387,9 @@ UnitData RenderUnit(const EdgeViewRenderer& renderer, const std::vector<ViewLeve
 }
 
 // The pack from the plan and its finished units (all of them present and sound).
+// `have`: units already in memory; the rest are read from `parts`.
 ViewPack AssemblePack(const Plan& plan, const nlohmann::json& plan_json, const BuildViewsOptions& o, const fs::path& parts,
-                      BuildViewsSummary* summary) {
+                      const std::map<std::size_t, UnitData>& have, BuildViewsSummary* summary) {
   ViewPack pack;
   pack.tool_version = kVersion;
   pack.pose_range_json = plan.range.ToJson().dump();
@@ -427,9 +430,16 @@ ViewPack AssemblePack(const Plan& plan, const nlohmann::json& plan_json, const B
         if (u.model != std::size_t(&m - plan.models.data()) || u.level_index != int(li) || u.first != first) {
           throw Error(ExitCode::kInternal, "build plan units are out of order");
         }
-        std::string why;
-        const auto data = ReadUnit(UnitPath(parts, plan, u), plan.inputs_id, m, u, &why);
-        if (!data) throw InputError(UnitPath(parts, plan, u).string() + ": " + why);
+        std::optional<UnitData> read;
+        const UnitData* data = nullptr;
+        if (auto it = have.find(u.id); it != have.end()) {
+          data = &it->second;
+        } else {
+          std::string why;
+          read = ReadUnit(UnitPath(parts, plan, u), plan.inputs_id, m, u, &why);
+          if (!read) throw InputError(UnitPath(parts, plan, u).string() + ": " + why);
+          data = &*read;
+        }
         std::size_t at = 0;
         for (auto c : data->counts) {
           out.features.insert(out.features.end(), data->features.begin() + std::ptrdiff_t(6 * at),
@@ -544,7 +554,9 @@ BuildViewsSummary BuildViews(const BuildViewsOptions& options, const std::string
 
   Progress progress("build-views", total_views);
   std::size_t model_slot = 0;
-  for (const auto& lm : loaded) {
+  // An unsharded build keeps its units for the pack instead of reading them back.
+  std::map<std::size_t, UnitData> kept;
+  for (auto& lm : loaded) {
     if (!lm) continue;
     const std::size_t mi = model_slot++;
     const PlanModel& m = plan.models[mi];
@@ -552,14 +564,18 @@ BuildViewsSummary BuildViews(const BuildViewsOptions& options, const std::string
     for (const Unit& u : plan.units) {
       if (u.model != mi || int(u.id % std::size_t(shard.count)) != shard.index) continue;
       std::string why;
-      if (ReadUnit(UnitPath(parts, plan, u), plan.inputs_id, m, u, &why)) {
+      if (auto done = ReadUnit(UnitPath(parts, plan, u), plan.inputs_id, m, u, &why)) {
         progress.Tick(u.count);
+        if (!options.sharded) kept.emplace(u.id, std::move(*done));
         continue;
       }
       if (why != "missing") PF_LOG_WARN("{}: {}; rendering it again", UnitPath(parts, plan, u).string(), why);
       todo.push_back(&u);
     }
-    if (todo.empty()) continue;
+    if (todo.empty()) {
+      lm.reset();
+      continue;
+    }
     const EdgeViewRenderer renderer(lm->centred, options.edges);
     const auto levels = SampleViews(plan.range, m.radius, SamplingFor(options, m.finest_level));
     for (const Unit* u : todo) {
@@ -574,12 +590,14 @@ BuildViewsSummary BuildViews(const BuildViewsOptions& options, const std::string
                                                 "; run the same command again to resume");
       }
       WriteUnit(UnitPath(parts, plan, *u), plan.inputs_id, m, *u, d);
+      if (!options.sharded) kept.emplace(u->id, std::move(d));
       summary.units_rendered++;
     }
     if (!options.debug_dir.empty() && !options.sharded) {
       WriteDebugViews(options.debug_dir, m.name, renderer, levels.front(), plan.range.camera.AtLevel(levels.front().level),
                       plan.range.camera, options.debug_views);
     }
+    lm.reset();  // the mesh is no longer needed
   }
   progress.Finish();
   summary.left_out = plan.left_out;
@@ -590,7 +608,7 @@ BuildViewsSummary BuildViews(const BuildViewsOptions& options, const std::string
     summary.models = plan.models.size();
   } else {
     if (plan.models.empty()) throw Error(ExitCode::kNothingFound, manifest_path.string() + ": no model could be built");
-    WriteViewPack(options.out, AssemblePack(plan, plan_json, options, parts, &summary));
+    WriteViewPack(options.out, AssemblePack(plan, plan_json, options, parts, kept, &summary));
     std::error_code ec;
     fs::remove_all(parts, ec);
   }
@@ -627,7 +645,7 @@ BuildViewsSummary MergePacks(const fs::path& parts, const fs::path& out) {
   BuildViewsSummary summary;
   summary.units = plan.units.size();
   summary.left_out = plan.left_out;
-  WriteViewPack(out, AssemblePack(plan, plan_json, options, parts, &summary));
+  WriteViewPack(out, AssemblePack(plan, plan_json, options, parts, {}, &summary));
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;
 }
@@ -635,16 +653,13 @@ BuildViewsSummary MergePacks(const fs::path& parts, const fs::path& out) {
 std::string DescribeViewPack(const fs::path& path) {
   const ViewPack pack = ReadViewPack(path);
   std::ostringstream os;
-  const auto range = nlohmann::json::parse(pack.pose_range_json, nullptr, false);
-  os << "pack: " << path.string() << "\nformat: protofind-viewpack " << kViewPackFormatVersion << ", tool " << pack.tool_version << "\n";
-  if (range.is_object()) {
-    const auto& c = range.value("camera", nlohmann::json::object());
-    os << "camera: " << c.value("width", 0) << "x" << c.value("height", 0) << ", fx " << c.value("fx", 0.0) << ", fy " << c.value("fy", 0.0)
-       << "\npose range: longitude [" << range.value("longitude_min_deg", 0.0) << ", " << range.value("longitude_max_deg", 0.0)
-       << "] deg, latitude [" << range.value("latitude_min_deg", 0.0) << ", " << range.value("latitude_max_deg", 0.0) << "] deg, roll ["
-       << range.value("roll_min_deg", 0.0) << ", " << range.value("roll_max_deg", 0.0) << "] deg, distance ["
-       << range.value("distance_min_m", 0.0) << ", " << range.value("distance_max_m", 0.0) << "] m\n";
-  }
+  const PoseRange range = PackPoseRange(pack, path.string());
+  constexpr double kDeg = 180.0 / M_PI;
+  os << "pack: " << path.string() << "\nformat: protofind-viewpack " << kViewPackFormatVersion << ", tool " << pack.tool_version << "\n"
+     << "camera: " << range.camera.width << "x" << range.camera.height << ", fx " << range.camera.fx << ", fy " << range.camera.fy
+     << "\npose range: longitude [" << range.longitude_min_rad * kDeg << ", " << range.longitude_max_rad * kDeg << "] deg, latitude ["
+     << range.latitude_min_rad * kDeg << ", " << range.latitude_max_rad * kDeg << "] deg, roll [" << range.roll_min_rad * kDeg << ", "
+     << range.roll_max_rad * kDeg << "] deg, distance [" << range.distance_min_m << ", " << range.distance_max_m << "] m\n";
   std::size_t views = 0, features = 0;
   os << "models: " << pack.models.size() << "\n";
   for (const auto& m : pack.models) {
@@ -665,23 +680,7 @@ std::string DescribeViewPack(const fs::path& path) {
 std::string VerifyViewPack(const fs::path& path) {
   const std::string where = path.string();
   const ViewPack pack = ReadViewPack(path);
-  PoseRange range;
-  try {
-    const auto j = nlohmann::json::parse(pack.pose_range_json);
-    const auto& c = j.at("camera");
-    range.camera = {c.at("fx"), c.at("fy"), c.at("cx"), c.at("cy"), c.at("width").get<int>(), c.at("height").get<int>()};
-    range.camera.Check(where + ": camera");
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(where + ": pose_range attribute is not a pose range (" + e.what() + ")");
-  }
-  EdgeViewOptions edges;
-  try {
-    const auto b = nlohmann::json::parse(pack.build_options_json);
-    edges.crease_deg = b.at("crease_deg");
-    edges.sample_step_px = b.at("sample_step_px");
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(where + ": build_options attribute is not readable (" + e.what() + ")");
-  }
+  const PoseRange range = PackPoseRange(pack, where);
   std::ostringstream report;
   for (const auto& m : pack.models) {
     const std::string mw = where + ": model '" + m.name + "'";

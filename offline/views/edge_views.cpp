@@ -272,7 +272,7 @@ std::vector<EdgeFeature> EdgeViewRenderer::Render(const Eigen::Isometry3d& camer
   auto project = [&](const Eigen::Vector3d& p, Eigen::Vector2d* px) {
     const Eigen::Vector3d c = camera_from_object * p;
     if (c.z() <= 1e-9) return false;
-    *px = {k.fx * c.x() / c.z() + k.cx, k.fy * c.y() / c.z() + k.cy};
+    *px = k.Project(c);
     return true;
   };
   std::vector<EdgeFeature> out;

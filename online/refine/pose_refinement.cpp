@@ -13,16 +13,14 @@ struct Prepared {
   Eigen::Vector3d tangent;  // object frame: a 3D direction that projects onto the edge at the start
 };
 
-Eigen::Vector2d Project(const CameraIntrinsics& k, const Eigen::Vector3d& c) { return {k.fx * c.x() / c.z() + k.cx, k.fy * c.y() / c.z() + k.cy}; }
-
 // Where an edge point falls under `pose` and its edge normal there; false behind the camera or
 // when the edge is seen end-on.
 bool ProjectEdge(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const Prepared& p, Eigen::Vector3d* c, Eigen::Vector2d* u,
                  Eigen::Vector2d* n) {
   *c = pose * p.point;
   if (c->z() <= 1e-6) return false;
-  *u = Project(k, *c);
-  const Eigen::Vector2d tangent = Project(k, pose * (p.point + 1e-3 * p.tangent)) - *u;
+  *u = k.Project(*c);
+  const Eigen::Vector2d tangent = k.Project(pose * (p.point + 1e-3 * p.tangent)) - *u;
   if (tangent.norm() < 1e-9) return false;
   *n = Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
   return true;

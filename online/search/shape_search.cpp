@@ -1,6 +1,5 @@
 #include "online/search/shape_search.h"
 
-#include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
 
@@ -32,16 +31,10 @@ double Wrap(double a) {  // to [0, pi)
 }  // namespace
 
 SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
-  nlohmann::json range = nlohmann::json::parse(pack.pose_range_json, nullptr, false);
-  try {
-    const auto& c = range.at("camera");
-    camera = {c.at("fx"), c.at("fy"), c.at("cx"), c.at("cy"), c.at("width").get<int>(), c.at("height").get<int>()};
-    roll_min_rad = range.at("roll_min_deg").get<double>() * M_PI / 180;
-    roll_max_rad = range.at("roll_max_deg").get<double>() * M_PI / 180;
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(where + ": the pack's pose range is not readable (" + e.what() + ")");
-  }
-  camera.Check(where + ": camera");
+  const PoseRange range = PackPoseRange(pack, where);
+  camera = range.camera;
+  roll_min_rad = range.roll_min_rad;
+  roll_max_rad = range.roll_max_rad;
   for (const auto& pm : pack.models) {
     Model m;
     m.name = pm.name;
@@ -94,9 +87,8 @@ double ScoreAt(const std::vector<SearchModels::Feature>& features, const Gradien
   double sum = 0;
   for (std::size_t j = 0; j < features.size(); ++j) {
     const auto& f = features[j];
-    const Eigen::Vector3d q = R * Eigen::Vector3d(scale * f.dx / k.fx, scale * f.dy / k.fy, 1.0);
-    const int px = int(std::lround(k.fx * q.x() / q.z() + k.cx));
-    const int py = int(std::lround(k.fy * q.y() / q.z() + k.cy));
+    const Eigen::Vector2d u = PlaceFeature(k, R, f, scale);
+    const int px = int(std::lround(u.x())), py = int(std::lround(u.y()));
     if (px >= 0 && py >= 0 && px < w && py < h && level.bins.at<uchar>(py, px)) {
       sum += std::abs(std::cos(f.angle + r - level.angle.at<float>(py, px)));
     }
@@ -324,8 +316,8 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       const double scale = std::pow(2.0, m.levels.front().level);
       double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
       for (const auto& f : view.features) {
-        const Eigen::Vector3d q = turn.linear() * Eigen::Vector3d(scale * f.dx / k.fx, scale * f.dy / k.fy, 1.0);
-        const double px = k.fx * q.x() / q.z() + k.cx, py = k.fy * q.y() / q.z() + k.cy;
+        const Eigen::Vector2d u = PlaceFeature(k, turn.linear(), f, scale);
+        const double px = u.x(), py = u.y();
         x0 = std::min(x0, px);
         y0 = std::min(y0, py);
         x1 = std::max(x1, px);

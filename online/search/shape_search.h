@@ -85,6 +85,11 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
 // rolls it by r (camera `k` of the level the pixel is on).
 Eigen::Matrix3d PlacementRotation(const CameraIntrinsics& k, double x, double y, double r);
 
+// Where a view's feature lands under a placement rotation (feature offsets times `scale`).
+inline Eigen::Vector2d PlaceFeature(const CameraIntrinsics& k, const Eigen::Matrix3d& placement, const SearchModels::Feature& f, double scale) {
+  return k.Project(placement * Eigen::Vector3d(scale * f.dx / k.fx, scale * f.dy / k.fy, 1.0));
+}
+
 // Steger's score of a view's features placed with their centre at (x, y) and rotation r on one
 // gradient level (camera `k`), with `scale` multiplying the feature offsets. Stops early by
 // `greediness` once `min_score` is out of reach, returning the partial score.

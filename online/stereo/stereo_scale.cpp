@@ -12,7 +12,7 @@ StereoScale MeasureStereoScale(const std::vector<Eigen::Vector3d>& points, const
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3d c = left_pose * points[i];
     if (c.z() <= 1e-6) continue;
-    uv.emplace_back(k.fx * c.x() / c.z() + k.cx, k.fy * c.y() / c.z() + k.cy);
+    uv.push_back(k.Project(c));
     z.push_back(c.z());
     a.push_back(angles[i]);
   }
