@@ -103,6 +103,8 @@ std::vector<Detection> ReadDetections(const fs::path& path) {
     } else {
       nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
       if (j.is_discarded() || !j.is_object()) throw InputError(where + ": not a JSON object");
+      // match-online's stream also carries per-frame lines (hypotheses, times) and a summary.
+      if (j.contains("type") && j["type"] != "detection") continue;
       try {
         d.scene_id = j.value("scene_id", 0);
         d.im_id = j.at("im_id").get<int>();

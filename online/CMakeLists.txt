@@ -1,10 +1,16 @@
 # The robot side. It links the common layer, OpenCV and TBB only: no assimp, no Embree, so that
 # the matcher stays small and a violation fails to link.
-add_library(protofind_online STATIC search/gradient_pyramid.cpp search/shape_search.cpp refine/pose_refinement.cpp stereo/stereo_scale.cpp)
+add_library(protofind_online STATIC search/gradient_pyramid.cpp search/shape_search.cpp refine/pose_refinement.cpp stereo/stereo_scale.cpp
+  stereo/rectifier.cpp stereo/stereo_calibrate.cpp io/frame_source.cpp belief/hypotheses.cpp)
 protofind_target(protofind_online)
-target_link_libraries(protofind_online PUBLIC protofind_formats protofind_common opencv_core opencv_imgproc opencv_calib3d TBB::tbb)
+target_link_libraries(protofind_online PUBLIC protofind_formats protofind_common opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs opencv_videoio TBB::tbb)
 
 add_executable(match_online match_online_main.cpp)
 set_target_properties(match_online PROPERTIES OUTPUT_NAME match-online)
 protofind_target(match_online)
-target_link_libraries(match_online PRIVATE protofind_online opencv_imgcodecs opencv_videoio)
+target_link_libraries(match_online PRIVATE protofind_online)
+
+add_executable(calibrate_stereo calibrate_stereo_main.cpp)
+set_target_properties(calibrate_stereo PROPERTIES OUTPUT_NAME calibrate-stereo)
+protofind_target(calibrate_stereo)
+target_link_libraries(calibrate_stereo PRIVATE protofind_online)

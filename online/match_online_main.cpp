@@ -6,6 +6,9 @@
 #include <opencv2/videoio.hpp>
 
 #include <algorithm>
+#include <atomic>
+#include <csignal>
+#include <map>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -23,8 +26,10 @@
 #include "online/search/gradient_pyramid.h"
 #include "online/refine/pose_refinement.h"
 #include "online/search/shape_search.h"
+#include "online/belief/hypotheses.h"
+#include "online/io/frame_source.h"
+#include "online/stereo/rectifier.h"
 #include "online/stereo/stereo_scale.h"
-#include <opencv2/calib3d.hpp>
 
 namespace fs = std::filesystem;
 using namespace protofind;
@@ -44,56 +49,71 @@ struct Options {
   std::vector<int> obj_ids;
   int obj_id = 0;  // > 0: every model is this object
   bool refine = true;
+  bool track = false;
+  bool side_by_side = false;
 };
 
-// Frames from an image, a folder of images, an image-sequence pattern, a video or a device.
-class FrameSource {
- public:
-  explicit FrameSource(const std::string& input) : input_(input) {
-    std::error_code ec;
-    if (fs::is_directory(input, ec)) {
-      for (const auto& e : fs::directory_iterator(input)) {
-        const std::string ext = e.path().extension().string();
-        if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" || ext == ".tiff" || ext == ".pgm" || ext == ".ppm")) {
-          files_.push_back(e.path());
-        }
-      }
-      std::sort(files_.begin(), files_.end());
-      if (files_.empty()) throw InputError(input + ": the folder holds no images");
-    } else if (fs::is_regular_file(input, ec) && !cv::imread(input, cv::IMREAD_UNCHANGED).empty()) {
-      files_.push_back(input);
-    } else if (!input.empty() && std::all_of(input.begin(), input.end(), ::isdigit)) {
-      if (!capture_.open(std::stoi(input))) throw InputError("camera device " + input + " cannot be opened");
-    } else if (input.find('%') != std::string::npos || fs::is_regular_file(input, ec)) {
-      if (!capture_.open(input)) throw InputError(input + ": cannot be read as a video or an image sequence");
-    } else {
-      throw InputError(input + ": no such image, folder, video or sequence");
-    }
+// A detection of one frame with everything measured about it.
+struct Found {
+  std::size_t pack = 0;
+  Match m;
+  RefinedPose r;
+  StereoScale sc;
+  std::optional<RefinedPose> right_mono;
+  bool tracked = false;  // found by the narrowed (tracking) search
+};
+
+// What tracking keeps of a pack between frames: its chosen objects' last matches.
+struct PackTrack {
+  bool valid = false;
+  cv::Rect2d box;
+  std::map<int, Match> last;  // model -> last match (refined pose)
+};
+
+// The search narrowed around the last frame's objects ("about +-10%"): centres within 10% of the
+// image size around the last box, and for each model found last time, views within 10% of its
+// distance and 18 degrees (10% of half a turn) of its viewing direction, roll within 18 degrees.
+SearchOptions TrackingOptions(const SearchOptions& base, const PackTrack& t, const SearchModels& models, cv::Size image) {
+  SearchOptions s = base;
+  const double mx = 0.1 * image.width, my = 0.1 * image.height;
+  SearchOptions::PoseNarrowing region;
+  const cv::Point2d c(t.box.x + t.box.width / 2, t.box.y + t.box.height / 2);
+  region.region = cv::Rect2d(c.x - t.box.width / 2 - mx, c.y - t.box.height / 2 - my, t.box.width + 2 * mx, t.box.height + 2 * my);
+  s.narrow = region;
+  s.per_model.assign(models.models.size(), region);
+  for (const auto& [model, m] : t.last) {
+    auto& n = s.per_model[std::size_t(model)];
+    n.region = cv::Rect2d(m.x - mx, m.y - my, 2 * mx, 2 * my);
+    const Eigen::Vector3d eye = m.camera_from_object.inverse().translation();
+    n.distance_min_m = 0.9 * eye.norm();
+    n.distance_max_m = 1.1 * eye.norm();
+    n.view_direction = eye.normalized();
+    n.max_view_angle_rad = 0.1 * M_PI;
+    n.roll_min_rad = m.rotation_rad - 0.1 * M_PI;
+    n.roll_max_rad = m.rotation_rad + 0.1 * M_PI;
   }
-  // False at the end. InputError for an unreadable file.
-  bool Next(cv::Mat* frame, std::string* name, int* im_id) {
-    if (!files_.empty()) {
-      if (next_ >= files_.size()) return false;
-      const fs::path& p = files_[next_];
-      *frame = cv::imread(p.string(), cv::IMREAD_COLOR);
-      if (frame->empty()) throw InputError(p.string() + ": cannot be read as an image");
-      *name = p.string();
-      const std::string stem = p.stem().string();
-      *im_id = !stem.empty() && std::all_of(stem.begin(), stem.end(), ::isdigit) ? std::stoi(stem) : int(next_);
-      next_++;
-      return true;
-    }
-    if (!capture_.read(*frame) || frame->empty()) return false;
-    *name = input_ + "#" + std::to_string(next_);
-    *im_id = int(next_++);
-    return true;
+  return s;
+}
+
+// SIGINT / SIGTERM end the frame loop after the frame in progress.
+std::atomic<bool> g_stop{false};
+bool StopRequested() { return g_stop.load(); }
+class StopOnSignal {
+ public:
+  StopOnSignal() {
+    struct sigaction sa {};
+    sa.sa_handler = [](int) { g_stop.store(true); };
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~StopOnSignal() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
   }
 
  private:
-  std::string input_;
-  std::vector<fs::path> files_;
-  cv::VideoCapture capture_;
-  std::size_t next_ = 0;
+  struct sigaction old_int_ {}, old_term_ {};
 };
 
 void CheckCamera(const CameraIntrinsics& pack, const CameraIntrinsics& calib, const std::string& pack_name, const std::string& calib_name) {
@@ -142,15 +162,22 @@ int Run(const Options& o) {
   gp.levels = 1;
   gp.min_contrast = o.search.min_contrast;
   std::vector<int> first_model;
+  std::map<int, std::string> model_labels;  // global model index -> query label
+  std::vector<std::string> model_names;
   int models_so_far = 0;
   for (const auto& p : packs) {
     first_model.push_back(models_so_far);
-    models_so_far += int(p->models.size());
+    for (const auto& m : p->models) {
+      model_labels[models_so_far] = m.label;
+      model_names.push_back(m.name);
+      models_so_far++;
+    }
     for (const auto& m : p->models) gp.levels = std::max(gp.levels, m.levels.back().level + 1);
   }
   if (o.search.levels > 0) gp.levels = o.search.levels;
   FrameSource frames(o.input);
   std::unique_ptr<FrameSource> right_frames;
+  if (o.side_by_side && (!o.right.empty() || o.stereo_calib.empty())) throw UsageError("--side-by-side needs --stereo-calib and no --right");
   if (!o.right.empty()) {
     if (o.stereo_calib.empty()) throw UsageError("--right needs --stereo-calib (the pair's extrinsics.yml)");
     right_frames = std::make_unique<FrameSource>(o.right);
@@ -158,7 +185,7 @@ int Run(const Options& o) {
   const double units_per_metre = o.calib_units == "m" ? 1.0 : o.calib_units == "cm" ? 100.0 : o.calib_units == "mm" ? 1000.0 : 0.0;
   if (units_per_metre == 0) throw UsageError("--calib-units: '" + o.calib_units + "' is not m, cm or mm");
   std::optional<StereoCalibration> stereo;
-  cv::Mat map_lx, map_ly, map_rx, map_ry;
+  std::optional<StereoRectifier> rectifier;
   cv::Mat right_frame;
   cv::Mat frame;
   std::string name;
@@ -172,39 +199,42 @@ int Run(const Options& o) {
   search.roll_max_rad = o.roll_max_deg * M_PI / 180;
   std::size_t total = 0;
   double total_time = 0;
-  while (frames.Next(&frame, &name, &im_id)) {
-    if (right_frames) {
+  const StopOnSignal stop_signals;
+  std::vector<PackTrack> tracks(packs.size());
+  bool camera_stopped = false;
+  while (!StopRequested()) {
+    if (!frames.Next(&frame, &name, &im_id)) {
+      camera_stopped = frames.stopped();
+      break;
+    }
+    if (o.side_by_side) {
+      if (frame.cols % 2) throw InputError(name + ": a side-by-side stereo frame must have an even width, not " + std::to_string(frame.cols));
+      right_frame = frame(cv::Rect(frame.cols / 2, 0, frame.cols / 2, frame.rows)).clone();
+      frame = frame(cv::Rect(0, 0, frame.cols / 2, frame.rows)).clone();
+    } else if (right_frames) {
       std::string right_name;
       int right_id = 0;
-      if (!right_frames->Next(&right_frame, &right_name, &right_id)) throw InputError(o.right + ": fewer right frames than left ones");
-      if (right_frame.size() != frame.size()) throw InputError(right_name + ": the right frame's size differs from the left's");
+      if (!right_frames->Next(&right_frame, &right_name, &right_id)) {
+        if (right_frames->stopped()) {
+          camera_stopped = true;
+          break;
+        }
+        throw InputError(o.right + ": fewer right frames than left ones");
+      }
+      if (right_frame.size() != frame.size()) {
+        throw InputError(right_name + ": the right frame is " + std::to_string(right_frame.cols) + "x" + std::to_string(right_frame.rows) +
+                         ", the left " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows));
+      }
+    }
+    if (!right_frame.empty()) {
       if (!stereo) {
         stereo = ReadStereoCalibration(o.calib, o.stereo_calib, units_per_metre, {frame.cols, frame.rows});
-        if (!stereo->rectified) {
-          // An unrectified pair: the rectification maps, once.
-          auto to_cv = [](const Eigen::MatrixXd& m) {
-            cv::Mat c(int(m.rows()), int(m.cols()), CV_64F);
-            for (int i = 0; i < c.rows; ++i)
-              for (int j = 0; j < c.cols; ++j) c.at<double>(i, j) = m(i, j);
-            return c;
-          };
-          auto k = [](const CameraIntrinsics& c) { cv::Mat m = (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1); return m; };
-          cv::initUndistortRectifyMap(k(stereo->left.camera), cv::Mat(stereo->left.distortion), to_cv(stereo->R1), to_cv(stereo->P1), frame.size(),
-                                      CV_32FC1, map_lx, map_ly);
-          cv::initUndistortRectifyMap(k(stereo->right.camera), cv::Mat(stereo->right.distortion), to_cv(stereo->R2), to_cv(stereo->P2),
-                                      frame.size(), CV_32FC1, map_rx, map_ry);
-          PF_LOG_INFO("{}: an unrectified pair; rectifying every frame", o.stereo_calib.string());
-        }
+        rectifier.emplace(*stereo, frame.size());
+        if (!rectifier->passthrough()) PF_LOG_INFO("{}: an unrectified pair; rectifying every frame", o.stereo_calib.string());
         calib = CameraCalibration{stereo->rectified_camera(), {}};
         for (std::size_t i = 0; i < packs.size(); ++i) CheckCamera(packs[i]->camera, calib->camera, pack_names[i], o.calib.string() + " (rectified)");
       }
-      if (!map_lx.empty()) {
-        cv::Mat a, b;
-        cv::remap(frame, a, map_lx, map_ly, cv::INTER_LINEAR);
-        cv::remap(right_frame, b, map_rx, map_ry, cv::INTER_LINEAR);
-        frame = a;
-        right_frame = b;
-      }
+      rectifier->Rectify(&frame, &right_frame);
     }
     if (!calib) {
       calib = ReadCameraCalibration(o.calib, std::make_pair(frame.cols, frame.rows));
@@ -217,55 +247,82 @@ int Run(const Options& o) {
     }
     const auto start = std::chrono::steady_clock::now();
     const auto pyramid = BuildGradientPyramid(frame, gp);
-    std::vector<std::pair<std::size_t, Match>> found;
-    std::vector<GradientLevel> right_pyramid;
-    if (stereo) right_pyramid = BuildGradientPyramid(right_frame, GradientPyramidOptions{1, o.search.min_contrast});
-    std::vector<StereoScale> scales;
-    std::vector<RefinedPose> refined;
-    for (std::size_t pi = 0; pi < packs.size(); ++pi) {
-      for (const auto& m : Search(*packs[pi], pyramid, search)) {
-        RefinedPose r;
-        r.camera_from_object = m.camera_from_object;
-        r.score = m.score;
+    StereoFrame stereo_frame;
+    if (stereo) {
+      stereo_frame.left = pyramid[0];
+      stereo_frame.right = BuildGradientPyramid(right_frame, GradientPyramidOptions{1, o.search.min_contrast})[0];
+      cv::cvtColor(frame, stereo_frame.left_grey, cv::COLOR_BGR2GRAY);
+      cv::cvtColor(right_frame, stereo_frame.right_grey, cv::COLOR_BGR2GRAY);
+    }
+    // One pack's matches, refined (and dropped when the refined score falls short), with their
+    // stereo scale and right-image pose.
+    auto match_pack = [&](std::size_t pi, const SearchOptions& options, bool tracked) {
+      std::vector<Found> out;
+      for (const auto& m : Search(*packs[pi], pyramid, options)) {
+        Found fd;
+        fd.pack = pi;
+        fd.m = m;
+        fd.tracked = tracked;
+        fd.r.camera_from_object = m.camera_from_object;
+        fd.r.score = m.score;
         const auto& view = packs[pi]->models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)];
+        std::vector<EdgePoint> points;
+        for (const auto& f : view.features) points.push_back({f.point_m.cast<double>(), double(f.angle) + m.rotation_rad});
         if (o.refine) {
-          // The matched view's edge points, pulled onto the full-resolution image edges.
-          std::vector<EdgePoint> points;
-          for (const auto& f : view.features) points.push_back({f.point_m.cast<double>(), double(f.angle) + m.rotation_rad});
-          r = RefinePose(points, pyramid[0], packs[pi]->camera, m.camera_from_object);
-          // The score is recomputed at the refined pose, on the full image; a match whose edges
-          // do not hold up there is dropped.
-          if (r.score < o.search.min_score) continue;
+          // The matched view's edge points, pulled onto the full-resolution image edges. The
+          // score is recomputed at the refined pose, on the full image; a match whose edges do
+          // not hold up there is dropped.
+          fd.r = RefinePose(points, pyramid[0], packs[pi]->camera, m.camera_from_object);
+          if (fd.r.score < o.search.min_score) continue;
         }
-        found.emplace_back(pi, m);
-        StereoScale sc;
         if (stereo) {
           std::vector<Eigen::Vector3d> pts;
           std::vector<double> angles;
-          for (const auto& f : view.features) {
-            pts.push_back(f.point_m.cast<double>());
-            angles.push_back(double(f.angle) + m.rotation_rad);
+          for (const auto& e : points) {
+            pts.push_back(e.point_m);
+            angles.push_back(e.normal_rad);
           }
-          sc = MeasureStereoScale(pts, angles, r.camera_from_object, right_pyramid[0], calib->camera, stereo->baseline_m);
+          fd.sc = MeasureStereoScale(pts, angles, fd.r.camera_from_object, stereo_frame, calib->camera, stereo->baseline_m);
+          if (fd.sc.ok) {
+            // The monocular pose from the right image: the left one moved by the baseline (at the
+            // model's size, so by b / s) and refined on the right image's edges.
+            Eigen::Isometry3d from = fd.r.camera_from_object;
+            from.translation().x() -= stereo->baseline_m / fd.sc.scale;
+            fd.right_mono = RefinePose(points, stereo_frame.right, calib->camera, from);
+          }
         }
-        scales.push_back(sc);
-        refined.push_back(r);
+        out.push_back(std::move(fd));
       }
+      return out;
+    };
+    std::vector<Found> found;
+    int narrowed = 0, fallbacks = 0;
+    for (std::size_t pi = 0; pi < packs.size(); ++pi) {
+      std::vector<Found> f;
+      if (o.track && tracks[pi].valid) {
+        f = match_pack(pi, TrackingOptions(search, tracks[pi], *packs[pi], frame.size()), true);
+        narrowed++;
+        if (f.empty()) fallbacks++;  // lost: the full range, on this same frame
+      }
+      if (f.empty()) f = match_pack(pi, search, false);
+      for (auto& x : f) found.push_back(std::move(x));
     }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     total_time += seconds;
     cv::Mat overlay = o.overlay.empty() ? cv::Mat() : frame.clone();
     for (std::size_t fi = 0; fi < found.size(); ++fi) {
-      const auto& [pi, m] = found[fi];
-      const RefinedPose& rp = refined[fi];
-      const StereoScale& sc = scales[fi];
+      const std::size_t pi = found[fi].pack;
+      const Match& m = found[fi].m;
+      const RefinedPose& rp = found[fi].r;
+      const StereoScale& sc = found[fi].sc;
       const auto& model = packs[pi]->models[std::size_t(m.model)];
       const int global = first_model[pi] + m.model;
       const int obj_id = o.obj_id > 0 ? o.obj_id : global < int(o.obj_ids.size()) ? o.obj_ids[std::size_t(global)] : global + 1;
       const Eigen::Matrix3d r = rp.camera_from_object.linear();
       const Eigen::Vector3d t = rp.camera_from_object.translation();
       std::vector<double> covariance(rp.covariance.data(), rp.covariance.data() + 36);
-      nlohmann::json line = {{"frame", frame_index},
+      nlohmann::json line = {{"type", "detection"},
+                             {"frame", frame_index},
                              {"source", name},
                              {"scene_id", o.scene_id},
                              {"im_id", im_id},
@@ -282,18 +339,32 @@ int Run(const Options& o) {
                              {"rotation_deg", m.rotation_rad * 180 / M_PI},
                              {"view", m.view},
                              {"refined", o.refine},
+                             {"tracked", found[fi].tracked},
                              {"refine_rms_px", rp.rms_px},
                              {"covariance", covariance},
                              {"time_s", seconds}};
       if (sc.ok) {
         const Eigen::Vector3d ts = sc.camera_from_object.translation();
-        line["stereo"] = {{"disparity_px", sc.disparity_px}, {"scale", sc.scale}, {"scale_sigma", sc.scale_sigma}, {"score", sc.score}};
+        auto estimate = [](const DisparityEstimate& e) -> nlohmann::json {
+          if (!e.ok) return nullptr;
+          return {{"disparity_px", e.disparity_px}, {"sigma_px", e.sigma_px}, {"quality", e.quality}, {"samples", e.samples}};
+        };
+        line["stereo"] = {{"method", sc.method}, {"disparity_px", sc.disparity_px}, {"disparity_sigma_px", sc.disparity_sigma_px},
+                          {"depth_m", sc.depth_m}, {"scale", sc.scale}, {"scale_sigma", sc.scale_sigma}, {"score", sc.score},
+                          {"edges", estimate(sc.edges)}, {"ncc", estimate(sc.ncc)}};
         // The pose in metres is the stereo one; the monocular one stays beside it.
         line["t_mono_m"] = line["t_m"];
         line["t_m"] = {ts.x(), ts.y(), ts.z()};
         line["scale"] = sc.scale;
+        if (const auto& rm = found[fi].right_mono) {
+          const Eigen::Matrix3d rr = rm->camera_from_object.linear();
+          const Eigen::Vector3d tr = rm->camera_from_object.translation();
+          line["mono_right"] = {{"R", {rr(0, 0), rr(0, 1), rr(0, 2), rr(1, 0), rr(1, 1), rr(1, 2), rr(2, 0), rr(2, 1), rr(2, 2)}},
+                                {"t_m", {tr.x(), tr.y(), tr.z()}}, {"score", rm->score}};
+        }
       } else if (stereo) {
-        line["stereo"] = nullptr;  // the edges were not found again in the right image
+        line["stereo"] = nullptr;  // the object was not found again in the right image
+        line["stereo_failure"] = sc.failure;
       }
       std::cout << line.dump() << "\n";
       Detection d;
@@ -309,6 +380,40 @@ int Run(const Options& o) {
       if (!overlay.empty()) DrawOverlay(&overlay, *packs[pi], m);
       total++;
     }
+    // Models of one query that agree on an object: hypotheses, and which models support them.
+    std::vector<ObjectDetection> objects;
+    for (std::size_t fi = 0; fi < found.size(); ++fi) {
+      const std::size_t pi = found[fi].pack;
+      const Match& m = found[fi].m;
+      ObjectDetection od;
+      od.model = first_model[pi] + m.model;
+      od.label = packs[pi]->models[std::size_t(m.model)].label;
+      od.score = found[fi].r.score;
+      od.box = m.box;
+      od.metric = found[fi].sc.ok;
+      od.t_m = Eigen::Vector3d((od.metric ? found[fi].sc.camera_from_object : found[fi].r.camera_from_object).translation());
+      objects.push_back(od);
+    }
+    const BeliefResult belief = GroupHypotheses(objects, model_labels, calib->camera.fx);
+    nlohmann::json hyps = nlohmann::json::array();
+    for (std::size_t hi = 0; hi < belief.hypotheses.size(); ++hi) {
+      const Hypothesis& h = belief.hypotheses[hi];
+      nlohmann::json members = nlohmann::json::array();
+      for (int j : h.detections) {
+        members.push_back({{"model", model_names[std::size_t(objects[std::size_t(j)].model)]}, {"score", objects[std::size_t(j)].score},
+                           {"metric", objects[std::size_t(j)].metric}});
+      }
+      hyps.push_back({{"rank", hi + 1}, {"label", h.label}, {"belief", h.belief}, {"chosen", belief.chosen.at(h.label) == int(hi)},
+                      {"t_m", {h.t_m.x(), h.t_m.y(), h.t_m.z()}}, {"distance_m", h.t_m.norm()},
+                      {"box", {h.box.x, h.box.y, h.box.width, h.box.height}}, {"models", members}});
+    }
+    nlohmann::json support = nlohmann::json::object();
+    for (const auto& [model, ok] : belief.model_supports) support[model_names[std::size_t(model)]] = ok;
+    std::cout << nlohmann::json({{"type", "frame"}, {"frame", frame_index}, {"source", name}, {"im_id", im_id}, {"detections", found.size()},
+                                 {"hypotheses", hyps}, {"model_supports", support}, {"time_s", seconds},
+                                 {"tracking", {{"narrowed_packs", narrowed}, {"fallbacks", fallbacks}}}})
+                     .dump()
+              << "\n";
     std::cout.flush();
     if (!overlay.empty()) {
       std::vector<uchar> png;
@@ -317,11 +422,35 @@ int Run(const Options& o) {
       WriteFileAtomic(out, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
     }
     PF_LOG_INFO("{}: {} detections in {:.3f} s", name, found.size(), seconds);
+    // Tracking: each pack's chosen objects of this frame narrow its search in the next.
+    for (std::size_t pi = 0; pi < packs.size(); ++pi) {
+      PackTrack& t = tracks[pi];
+      t = PackTrack{};
+      for (const auto& [label, hi] : belief.chosen) {
+        for (int j : belief.hypotheses[std::size_t(hi)].detections) {
+          const Found& fd = found[std::size_t(j)];
+          if (fd.pack != pi) continue;
+          t.box = t.valid ? (t.box | fd.m.box) : fd.m.box;
+          t.valid = true;
+          Match last = fd.m;
+          last.camera_from_object = fd.r.camera_from_object;
+          t.last[fd.m.model] = last;
+        }
+      }
+    }
     frame_index++;
   }
-  if (frame_index == 0) throw InputError(o.input + ": no frame could be read");
+  const bool interrupted = StopRequested();
+  if (frame_index == 0 && !interrupted) throw InputError(o.input + ": no frame could be read");
   if (!o.bop.empty()) WriteBopCsv(o.bop, bop);
-  PF_LOG_INFO("match-online: {} frames, {} detections, {:.3f} s per frame", frame_index, total, total_time / frame_index);
+  std::cout << nlohmann::json({{"type", "summary"}, {"frames", frame_index}, {"detections", total},
+                               {"time_per_frame_s", frame_index ? total_time / frame_index : 0.0}, {"interrupted", interrupted},
+                               {"camera_stopped", camera_stopped}})
+                   .dump()
+            << std::endl;
+  PF_LOG_INFO("match-online: {} frames, {} detections, {:.3f} s per frame{}", frame_index, total, frame_index ? total_time / frame_index : 0.0,
+              interrupted ? " (stopped by a signal)" : "");
+  if (camera_stopped) throw InputError("camera " + (frames.stopped() ? o.input : o.right) + " stopped delivering frames after " + std::to_string(frame_index) + " frames");
   return 0;
 }
 
@@ -349,6 +478,8 @@ int main(int argc, char** argv) {
               app.add_option("--candidates", o->search.candidates, "top-level candidates tracked down per model")->capture_default_str();
               app.add_option("--threads", o->threads, "threads (0: all cores)")->capture_default_str();
               app.add_flag("!--no-refine", o->refine, "skip the least-squares pose refinement");
+              app.add_flag("--track", o->track, "narrow each frame's search around the last frame's objects (about +-10%); the full range when lost");
+              app.add_flag("--side-by-side", o->side_by_side, "each --input frame holds the left and the right image side by side (needs --stereo-calib)");
               app.add_option("--scene-id", o->scene_id, "scene_id written with the detections")->capture_default_str();
               app.add_option("--obj-ids", o->obj_ids, "obj_id per model, in pack order (default: 1, 2, ...)");
               app.add_option("--obj-id", o->obj_id, "one obj_id for every model (all models are one object, as a query's inliers and morphs are)");

@@ -60,6 +60,7 @@ struct Tally {
   std::vector<double> target_mssd, target_mspd, target_addx;  // per target: matched error or inf, in units of the thresholds below
   std::vector<double> det_addx;                                // per counted detection
   std::vector<double> add, adds, rot, trans, scale;            // matched targets
+  std::vector<double> distance;                                // matched targets: |distance / true distance - 1|
   double fp = 0;
 };
 
@@ -98,6 +99,10 @@ nlohmann::json Summarise(const Tally& t, std::size_t images) {
     j["scale_error_median"] = Quantile(t.scale, 0.5);
     j["scale_error_p90"] = Quantile(t.scale, 0.9);
   }
+  if (!t.distance.empty()) {
+    j["distance_error_median"] = Quantile(t.distance, 0.5);
+    j["distance_error_p90"] = Quantile(t.distance, 0.9);
+  }
   for (auto& [k, v] : j.items()) {
     if (v.is_number_float() && !std::isfinite(v.get<double>())) v = nullptr;
   }
@@ -115,6 +120,7 @@ void Append(Tally* into, const Tally& t) {
   cat(into->rot, t.rot);
   cat(into->trans, t.trans);
   cat(into->scale, t.scale);
+  cat(into->distance, t.distance);
   into->fp += t.fp;
 }
 
@@ -272,6 +278,8 @@ nlohmann::json Evaluate(const EvalOptions& o) {
         t.det_addx.push_back(addx);
         if (addx >= 0.1) t.fp++;
         if (det->scale && oi.model_scale > 0) t.scale.push_back(std::abs(*det->scale / oi.model_scale - 1.0));
+        const double true_distance = img.gt[gts[best_i]].pose.translation().norm();
+        if (true_distance > 0) t.distance.push_back(std::abs(est.translation().norm() / true_distance - 1.0));
       }
       for (std::size_t i = 0; i < gts.size(); ++i) {
         if (img.gt[gts[i]].visible < o.min_visible) continue;
@@ -340,6 +348,7 @@ std::string FormatEvalReport(const nlohmann::json& r) {
   row("all", r["overall"]);
   const auto& o = r["overall"];
   if (o.contains("scale_error_median")) os << "scale error: median " << num(o["scale_error_median"], "%.4f") << ", p90 " << num(o["scale_error_p90"], "%.4f") << "\n";
+  if (o.contains("distance_error_median")) os << "distance error: median " << num(o["distance_error_median"], "%.4f") << ", p90 " << num(o["distance_error_p90"], "%.4f") << "\n";
   os << "time per frame: " << num(o["time_per_frame_s"], "%.3f") << " s\n";
   return os.str();
 }

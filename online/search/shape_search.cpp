@@ -19,6 +19,11 @@ void SearchOptions::Check() const {
   if (levels < 0 || levels > 10) throw UsageError("--levels: must be in [0, 10]");
   if (roll_min_rad > roll_max_rad) throw UsageError("roll range: min is larger than max");
   if (candidates < 1) throw UsageError("candidates: must be >= 1");
+  for (const auto* n : {&narrow}) {
+    if (n->distance_min_m > n->distance_max_m || n->distance_min_m < 0) throw UsageError("distance narrowing: min must be in [0, max]");
+    if (n->max_view_angle_rad < 0) throw UsageError("view narrowing: the angle must be >= 0");
+    if (n->roll_min_rad > n->roll_max_rad) throw UsageError("roll narrowing: min is larger than max");
+  }
 }
 
 namespace {
@@ -162,6 +167,16 @@ struct Candidate {
   double x = 0, y = 0, r = 0;
 };
 
+// Whether a view lies inside the search-time narrowing of distance and viewing direction.
+bool ViewAllowed(const SearchModels::View& view, const SearchOptions::PoseNarrowing& o) {
+  if (o.distance_max_m > 0 && (view.distance_m < o.distance_min_m || view.distance_m > o.distance_max_m)) return false;
+  if (o.max_view_angle_rad > 0) {
+    const Eigen::Vector3d dir = view.camera_from_object.inverse().translation().normalized();
+    if (dir.dot(o.view_direction) < std::cos(o.max_view_angle_rad)) return false;
+  }
+  return true;
+}
+
 // Tracks a candidate from the top stored level down to the full image.
 Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, const std::vector<GradientLevel>& pyramid, Candidate c,
                 const SearchOptions& o) {
@@ -220,10 +235,15 @@ Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, co
 std::vector<Match> Search(const SearchModels& models, const std::vector<GradientLevel>& pyramid, const SearchOptions& o) {
   o.Check();
   std::vector<Match> out;
-  const double roll_lo = (o.roll_min_rad != 0 || o.roll_max_rad != 0) ? o.roll_min_rad : models.roll_min_rad;
-  const double roll_hi = (o.roll_min_rad != 0 || o.roll_max_rad != 0) ? o.roll_max_rad : models.roll_max_rad;
+  const bool roll_given = o.roll_min_rad != 0 || o.roll_max_rad != 0;
   for (std::size_t mi = 0; mi < models.models.size(); ++mi) {
     const auto& m = models.models[mi];
+    const SearchOptions::PoseNarrowing& nw = mi < o.per_model.size() && o.per_model[mi].active() ? o.per_model[mi] : o.narrow;
+    double roll_lo = roll_given ? o.roll_min_rad : models.roll_min_rad, roll_hi = roll_given ? o.roll_max_rad : models.roll_max_rad;
+    if (nw.roll_min_rad != 0 || nw.roll_max_rad != 0) {
+      roll_lo = nw.roll_min_rad;
+      roll_hi = nw.roll_max_rad;
+    }
     const auto& top = m.levels.back();
     if (std::size_t(top.level) >= pyramid.size()) {
       throw InputError("search: the image is too small for the pack's pyramid level " + std::to_string(top.level));
@@ -235,10 +255,20 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     const int w = maps.width, h = maps.height;
     // The top-level scan: every view, every rotation step, every position.
     std::vector<std::vector<Candidate>> per_view(top.views.size());
+    // The narrowed region in top-level pixels (rows and columns of the score image).
+    int x_lo = 0, x_hi = w, y_lo = 0, y_hi = h;
+    if (!nw.region.empty()) {
+      const double f = std::pow(0.5, top.level);
+      x_lo = std::clamp(int(std::floor(nw.region.x * f)), 0, w);
+      x_hi = std::clamp(int(std::ceil((nw.region.x + nw.region.width) * f)) + 1, x_lo, w);
+      y_lo = std::clamp(int(std::floor(nw.region.y * f)), 0, h);
+      y_hi = std::clamp(int(std::ceil((nw.region.y + nw.region.height) * f)) + 1, y_lo, h);
+    }
     tbb::parallel_for(std::size_t(0), top.views.size(), [&](std::size_t vi) {
       const auto& view = top.views[vi];
       const std::size_t n = view.features.size();
       if (n == 0 || n > 2600) return;  // 16-bit sums; no view of a pyramid's top has that many
+      if (!ViewAllowed(view, nw)) return;
       std::vector<std::uint16_t> score(std::size_t(w * h));
       const double step = 1.0 / std::max(2.0f, view.radius_px);
       const int steps = std::max(1, int(std::ceil((roll_hi - roll_lo) / step - 1e-9)) + 1);
@@ -251,14 +281,14 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
         for (const auto& f : view.features) {
           const int dx = int(std::lround(c * f.dx - s * f.dy)), dy = int(std::lround(s * f.dx + c * f.dy));
           const cv::Mat& map = maps.maps[std::size_t(OrientationBin(Wrap(f.angle + r)))];
-          for (int y = 0; y < h; ++y) {
+          for (int y = y_lo; y < y_hi; ++y) {
             const uchar* __restrict src = map.ptr<uchar>(y + maps.margin + dy) + maps.margin + dx;
             std::uint16_t* __restrict dst = score.data() + std::size_t(y * w);
-            for (int x = 0; x < w; ++x) dst[x] = std::uint16_t(dst[x] + src[x]);
+            for (int x = x_lo; x < x_hi; ++x) dst[x] = std::uint16_t(dst[x] + src[x]);
           }
         }
-        for (int y = 0; y < h; ++y) {
-          for (int x = 0; x < w; ++x) {
+        for (int y = y_lo; y < y_hi; ++y) {
+          for (int x = x_lo; x < x_hi; ++x) {
             const int v = score[std::size_t(y * w + x)];
             if (v < threshold) continue;
             bool peak = true;

@@ -70,6 +70,7 @@ TEST(MatchOnline, FindsRenderedObjectsAndWritesJsonLinesBopAndOverlays) {
   while (std::getline(in, line)) {
     if (line.empty() || line[0] != '{') continue;
     const auto j = nlohmann::json::parse(line);
+    if (j["type"] != "detection") continue;
     EXPECT_EQ(j["label"], "pitcher");
     EXPECT_EQ(j["R"].size(), 9u);
     EXPECT_GT(j["t_m"][2].get<double>(), 0.3);
@@ -143,6 +144,7 @@ TEST(MatchOnline, StereoPairGivesTheObjectsTrueSize) {
   while (std::getline(in, line)) {
     if (line.empty() || line[0] != '{') continue;
     const auto j = nlohmann::json::parse(line);
+    if (j["type"] != "detection") continue;
     if (!j["stereo"].is_object()) continue;
     scales.push_back(j["stereo"]["scale"].get<double>());
     EXPECT_GT(j["stereo"]["scale_sigma"].get<double>(), 0.0);

@@ -1,0 +1,36 @@
+#pragma once
+// Frames for match-online and calibrate-stereo: an image file, a folder of images (sorted by
+// name), an image-sequence pattern (img_%04d.png), a video file or a camera device number.
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace protofind {
+
+class FrameSource {
+ public:
+  // InputError naming `input` when it is none of the kinds above or cannot be opened.
+  explicit FrameSource(const std::string& input);
+  // The next frame (colour, 8-bit). False at the end of files, a video or a sequence; for a camera
+  // device, false once it stops delivering (see stopped()). InputError for an unreadable file.
+  bool Next(cv::Mat* frame, std::string* name, int* im_id);
+  bool is_device() const { return device_; }
+  // A camera that delivered frames and then stopped (as opposed to a file source that ended).
+  bool stopped() const { return stopped_; }
+  const std::string& input() const { return input_; }
+
+ private:
+  std::string input_;
+  std::vector<std::filesystem::path> files_;
+  cv::VideoCapture capture_;
+  std::size_t next_ = 0;
+  bool device_ = false, stopped_ = false;
+};
+
+// The images of a folder, sorted by name.
+std::vector<std::filesystem::path> ImagesInFolder(const std::filesystem::path& dir);
+
+}  // namespace protofind
