@@ -75,6 +75,8 @@ struct PackTrack {
 // distance and 18 degrees (10% of half a turn) of its viewing direction, roll within 18 degrees.
 SearchOptions TrackingOptions(const SearchOptions& base, const PackTrack& t, const SearchModels& models, cv::Size image) {
   SearchOptions s = base;
+  // Few views and places are left: every candidate of the window goes down the pyramid.
+  s.per_place = s.candidates;
   const double mx = 0.1 * image.width, my = 0.1 * image.height;
   SearchOptions::PoseNarrowing region;
   const cv::Point2d c(t.box.x + t.box.width / 2, t.box.y + t.box.height / 2);
@@ -84,9 +86,12 @@ SearchOptions TrackingOptions(const SearchOptions& base, const PackTrack& t, con
   for (const auto& [model, m] : t.last) {
     auto& n = s.per_model[std::size_t(model)];
     n.region = cv::Rect2d(m.x - mx, m.y - my, 2 * mx, 2 * my);
-    const Eigen::Vector3d eye = m.camera_from_object.inverse().translation();
-    n.distance_min_m = 0.9 * eye.norm();
-    n.distance_max_m = 1.1 * eye.norm();
+    // Around the matched view itself (its distance and direction), so that the last view is
+    // always inside the window whatever the refinement did.
+    const auto& view = models.models[std::size_t(model)].levels.front().views[std::size_t(m.view)];
+    const Eigen::Vector3d eye = view.camera_from_object.inverse().translation();
+    n.distance_min_m = 0.9 * view.distance_m;
+    n.distance_max_m = 1.1 * view.distance_m;
     n.view_direction = eye.normalized();
     n.max_view_angle_rad = 0.1 * M_PI;
     n.roll_min_rad = m.rotation_rad - 0.1 * M_PI;
@@ -147,6 +152,7 @@ void DrawOverlay(cv::Mat* image, const SearchModels& models, const Match& m) {
 }
 
 int Run(const Options& o) {
+  const StopOnSignal stop_signals;
   o.search.Check();
   const auto limit = LimitThreads(o.threads);
   // Packs: each becomes its own set of models; all must be for the calibration's camera.
@@ -199,7 +205,6 @@ int Run(const Options& o) {
   search.roll_max_rad = o.roll_max_deg * M_PI / 180;
   std::size_t total = 0;
   double total_time = 0;
-  const StopOnSignal stop_signals;
   std::vector<PackTrack> tracks(packs.size());
   bool camera_stopped = false;
   while (!StopRequested()) {

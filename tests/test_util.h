@@ -20,6 +20,7 @@ class TempDir {
     std::filesystem::create_directories(path_);
   }
   ~TempDir() {
+    if (std::getenv("PROTOFIND_KEEP_TEST_DIRS")) return;  // for looking at a failing test's files
     std::error_code ec;
     std::filesystem::remove_all(path_, ec);
   }

@@ -19,6 +19,7 @@ void SearchOptions::Check() const {
   if (levels < 0 || levels > 10) throw UsageError("--levels: must be in [0, 10]");
   if (roll_min_rad > roll_max_rad) throw UsageError("roll range: min is larger than max");
   if (candidates < 1) throw UsageError("candidates: must be >= 1");
+  if (per_place < 1) throw UsageError("per-place: must be >= 1");
   for (const auto* n : {&narrow}) {
     if (n->distance_min_m > n->distance_max_m || n->distance_min_m < 0) throw UsageError("distance narrowing: min must be in [0, max]");
     if (n->max_view_angle_rad < 0) throw UsageError("view narrowing: the angle must be >= 0");
@@ -179,7 +180,7 @@ bool ViewAllowed(const SearchModels::View& view, const SearchOptions::PoseNarrow
 
 // Tracks a candidate from the top stored level down to the full image.
 Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, const std::vector<GradientLevel>& pyramid, Candidate c,
-                const SearchOptions& o) {
+                const SearchOptions& o, const std::vector<std::vector<char>>* allowed) {
   const int finest = m.levels.front().level;
   // Down the stored levels, through the view hierarchy.
   for (int li = int(m.levels.size()) - 2; li >= 0; --li) {
@@ -192,6 +193,7 @@ Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, co
     best.score = -1;
     std::vector<int> views = parent.children;
     for (int v : views) {
+      if (allowed && !(*allowed)[std::size_t(li)][std::size_t(v)]) continue;
       const auto& view = level.views[std::size_t(v)];
       const double step = 1.0 / std::max(2.0f, view.radius_px);
       for (int t = -1; t <= 1; ++t) {
@@ -240,9 +242,10 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     const auto& m = models.models[mi];
     const SearchOptions::PoseNarrowing& nw = mi < o.per_model.size() && o.per_model[mi].active() ? o.per_model[mi] : o.narrow;
     double roll_lo = roll_given ? o.roll_min_rad : models.roll_min_rad, roll_hi = roll_given ? o.roll_max_rad : models.roll_max_rad;
-    if (nw.roll_min_rad != 0 || nw.roll_max_rad != 0) {
-      roll_lo = nw.roll_min_rad;
-      roll_hi = nw.roll_max_rad;
+    if (nw.roll_min_rad != 0 || nw.roll_max_rad != 0) {  // narrows, never widens
+      roll_lo = std::max(roll_lo, nw.roll_min_rad);
+      roll_hi = std::min(roll_hi, nw.roll_max_rad);
+      if (roll_lo > roll_hi) continue;
     }
     const auto& top = m.levels.back();
     if (std::size_t(top.level) >= pyramid.size()) {
@@ -264,11 +267,25 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       y_lo = std::clamp(int(std::floor(nw.region.y * f)), 0, h);
       y_hi = std::clamp(int(std::ceil((nw.region.y + nw.region.height) * f)) + 1, y_lo, h);
     }
+    // Distance and direction narrowing decided on the finest stored level, where views are
+    // densest; a coarser view is allowed when one of its children is.
+    std::vector<std::vector<char>> allowed(m.levels.size());
+    const bool narrow_views = nw.distance_max_m > 0 || nw.max_view_angle_rad > 0;
+    if (narrow_views) {
+      allowed[0].resize(m.levels[0].views.size());
+      for (std::size_t v = 0; v < allowed[0].size(); ++v) allowed[0][v] = ViewAllowed(m.levels[0].views[v], nw);
+      for (std::size_t li = 1; li < m.levels.size(); ++li) {
+        allowed[li].assign(m.levels[li].views.size(), 0);
+        for (std::size_t v = 0; v < allowed[li].size(); ++v) {
+          for (int c : m.levels[li].views[v].children) allowed[li][v] = allowed[li][v] || allowed[li - 1][std::size_t(c)];
+        }
+      }
+    }
     tbb::parallel_for(std::size_t(0), top.views.size(), [&](std::size_t vi) {
       const auto& view = top.views[vi];
       const std::size_t n = view.features.size();
       if (n == 0 || n > 2600) return;  // 16-bit sums; no view of a pyramid's top has that many
-      if (!ViewAllowed(view, nw)) return;
+      if (narrow_views && !allowed.back()[vi]) return;
       std::vector<std::uint16_t> score(std::size_t(w * h));
       const double step = 1.0 / std::max(2.0f, view.radius_px);
       const int steps = std::max(1, int(std::ceil((roll_hi - roll_lo) / step - 1e-9)) + 1);
@@ -312,7 +329,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     // A few per place: the top level cannot tell views that differ in small parts (a handle)
     // apart, so up to kPerPlace candidates near each other (a quarter of the view's size) go
     // down the pyramid, where the finer levels decide.
-    constexpr int kPerPlace = 8;
+    const int kPerPlace = o.per_place;
     std::vector<Candidate> kept;
     for (const auto& c : all) {
       int near = 0;
@@ -325,7 +342,9 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       if (int(kept.size()) >= o.candidates) break;
     }
     std::vector<Candidate> tracked(kept.size());
-    tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) { tracked[i] = Track(m, models.camera, pyramid, kept[i], o); });
+    tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) {
+      tracked[i] = Track(m, models.camera, pyramid, kept[i], o, narrow_views ? &allowed : nullptr);
+    });
     std::vector<Match> matches;
     const CameraIntrinsics& k = models.camera;
     for (const auto& c : tracked) {

@@ -33,6 +33,7 @@ struct SearchOptions {
   int levels = 0;             // pyramid levels to use; 0: those of the pack
   double roll_min_rad = 0, roll_max_rad = 0;  // in-plane rotation range; both 0: the pack's
   int candidates = 64;        // top-level candidates tracked down, per model
+  int per_place = 8;          // of them, at most this many near one place (views the top level cannot tell apart)
   // Narrowing of the pose range at search time (see PoseNarrowing): `narrow` for every model,
   // or per model (index into SearchModels::models) where `per_model` has an active entry.
   struct PoseNarrowing {
@@ -40,7 +41,7 @@ struct SearchOptions {
     double distance_min_m = 0, distance_max_m = 0;  // views at distances inside; both 0: any
     Eigen::Vector3d view_direction = Eigen::Vector3d::UnitZ();  // object -> camera, object frame
     double max_view_angle_rad = 0;                  // views within this of view_direction; 0: any
-    double roll_min_rad = 0, roll_max_rad = 0;      // replaces the roll range when not both 0
+    double roll_min_rad = 0, roll_max_rad = 0;      // intersected with the roll range when not both 0
     bool active() const { return !region.empty() || distance_max_m > 0 || max_view_angle_rad > 0 || roll_min_rad != 0 || roll_max_rad != 0; }
   };
   PoseNarrowing narrow;

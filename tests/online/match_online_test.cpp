@@ -3,6 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <set>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include <opencv2/core/persistence.hpp>
 
@@ -154,6 +158,26 @@ TEST(MatchOnline, StereoPairGivesTheObjectsTrueSize) {
   ASSERT_GE(scales.size(), 3u) << r.output;
   std::sort(scales.begin(), scales.end());
   EXPECT_NEAR(scales[scales.size() / 2], 1.2, 0.06) << "median scale of " << scales.size();
+  // The same pairs side by side in one frame give the same scales.
+  for (int i = 0; i < 4; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.png", i);
+    cv::Mat both;
+    cv::hconcat(cv::imread((d.dir / "stereo/test/000001/rgb" / name).string()), cv::imread((d.dir / "stereo/test/000001/rgb_right" / name).string()), both);
+    fs::create_directories(d.dir / "sbs");
+    cv::imwrite((d.dir / "sbs" / name).string(), both);
+  }
+  r = testing::RunCommand(d.mo + "--packs " + (d.dir / "pack.h5").string() + calib + " --side-by-side --input " + (d.dir / "sbs").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::vector<double> sbs;
+  std::istringstream in2(r.output);
+  while (std::getline(in2, line)) {
+    if (line.empty() || line[0] != '{') continue;
+    const auto j = nlohmann::json::parse(line);
+    if (j["type"] == "detection" && j["stereo"].is_object()) sbs.push_back(j["stereo"]["scale"].get<double>());
+  }
+  std::sort(sbs.begin(), sbs.end());
+  EXPECT_EQ(sbs, scales);
   // A baseline in the wrong unit is refused.
   r = testing::RunCommand(d.mo + "--packs " + (d.dir / "pack.h5").string() + calib + frames + " --calib-units mm");
   EXPECT_EQ(r.exit_code, 3) << r.output;
@@ -161,6 +185,110 @@ TEST(MatchOnline, StereoPairGivesTheObjectsTrueSize) {
   r = testing::RunCommand(d.mo + "--packs " + (d.dir / "pack.h5").string() + " --calib " + (d.dir / "stereo/calibration/camera.yml").string() +
                           frames);
   EXPECT_EQ(r.exit_code, 2) << "--right without --stereo-calib: " << r.output;
+}
+
+}  // namespace
+}  // namespace protofind
+
+namespace protofind {
+namespace {
+
+// Every JSON line of a match-online run, by its type.
+std::vector<nlohmann::json> Lines(const std::string& output, const std::string& type) {
+  std::vector<nlohmann::json> out;
+  std::istringstream in(output);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] != '{') continue;
+    auto j = nlohmann::json::parse(line);
+    if (j["type"] == type) out.push_back(std::move(j));
+  }
+  return out;
+}
+
+TEST(MatchOnline, ModelsOfOneObjectFormAHypothesisAndAWrongModelIsUnsupported) {
+  Data& d = Shared();
+  // The query "pitcher" brought the pitcher, a 10% larger copy of it (as a morph would be) and a
+  // frying pan (an outlier the selection kept).
+  Rng rng(4);
+  Mesh big = kitchen::Build("pitcher", rng, 3);
+  for (auto& v : big.vertices) v *= 1.1;
+  WriteMesh(d.dir / "pitcher_big.ply", big);
+  Rng rng2(9);
+  WriteMesh(d.dir / "pan.ply", kitchen::Build("bowl", rng2, 3));
+  const nlohmann::json manifest = {{"format", "protofind-models"}, {"format_version", 1}, {"label", "pitcher"},
+                                   {"models", {{{"uid", "p"}, {"name", "pitcher"}, {"file", "pitcher.ply"}},
+                                               {{"uid", "pb"}, {"name", "pitcher_big"}, {"file", "pitcher_big.ply"}},
+                                               {{"uid", "pan"}, {"name", "pan"}, {"file", "pan.ply"}}}}};
+  WriteFileAtomic(d.dir / "three.json", manifest.dump());
+  auto r = testing::RunCommand(d.pf + "build-views --models " + (d.dir / "three.json").string() + " --pose-range " + (d.dir / "range.yaml").string() +
+                               " --out " + (d.dir / "three.h5").string() + " --finest-level 2 --max-views-per-level 20000");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = testing::RunCommand(d.Args((d.dir / "three.h5").string(), (d.dir / "bop/calibration/camera.yml").string(), (d.dir / "bop/test/000001/rgb").string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto frames = Lines(r.output, "frame");
+  ASSERT_EQ(frames.size(), 4u) << r.output;
+  int grouped = 0;
+  for (const auto& f : frames) {
+    if (f["hypotheses"].empty()) continue;  // nothing found in this frame
+    const auto& best = f["hypotheses"][0];
+    EXPECT_TRUE(best["chosen"].get<bool>());
+    std::set<std::string> members;
+    for (const auto& m : best["models"]) members.insert(m["model"].get<std::string>());
+    EXPECT_EQ(members.count("pan"), 0u) << f.dump();
+    ASSERT_TRUE(f["model_supports"].contains("pan")) << f.dump();
+    EXPECT_FALSE(f["model_supports"]["pan"].get<bool>()) << f.dump();
+    if (members.count("pitcher") && members.count("pitcher_big")) {
+      grouped++;
+      EXPECT_TRUE(f["model_supports"]["pitcher"].get<bool>());
+      EXPECT_TRUE(f["model_supports"]["pitcher_big"].get<bool>());
+      EXPECT_GT(best["belief"].get<double>(), 0.4);
+      EXPECT_LE(best["belief"].get<double>(), 2.0 / 3.0 + 1e-9);  // two of three models, scores <= 1
+    }
+  }
+  EXPECT_GE(grouped, 2) << r.output;
+}
+
+TEST(MatchOnline, TrackingNarrowsTheSearchAndASignalEndsTheLoopWithASummary) {
+  Data& d = Shared();
+  // The same frame 20 times: a camera looking at a still scene.
+  for (int i = 0; i < 20; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.png", i);
+    fs::create_directories(d.dir / "still");
+    fs::copy_file(d.dir / "bop/test/000001/rgb/000001.png", d.dir / "still" / name, fs::copy_options::overwrite_existing);
+  }
+  const std::string args = d.Args((d.dir / "pack.h5").string(), (d.dir / "bop/calibration/camera.yml").string(), (d.dir / "still").string());
+  auto r = testing::RunCommand(args + " --track --threads 1");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto dets = Lines(r.output, "detection");
+  const auto frames = Lines(r.output, "frame");
+  ASSERT_EQ(frames.size(), 20u);
+  ASSERT_GE(dets.size(), 20u) << r.output;
+  EXPECT_FALSE(dets.front()["tracked"].get<bool>());  // the first frame: the full range
+  int tracked = 0;
+  for (const auto& j : dets) tracked += j["tracked"].get<bool>();
+  EXPECT_GE(tracked, 18) << "detections found by the narrowed search\n" << frames[1].dump() << "\n" << frames[2].dump();
+  // The narrowed search finds the same pose as the full one, and is faster.
+  const auto full = Lines(testing::RunCommand(args + " --threads 1").output, "detection");
+  ASSERT_FALSE(full.empty());
+  EXPECT_NEAR(dets.back()["x_px"].get<double>(), full.back()["x_px"].get<double>(), 2.0);
+  EXPECT_NEAR(dets.back()["t_m"][2].get<double>(), full.back()["t_m"][2].get<double>(), 0.02);
+  const auto summary = Lines(r.output, "summary");
+  ASSERT_EQ(summary.size(), 1u);
+  EXPECT_EQ(summary[0]["frames"], 20);
+  EXPECT_FALSE(summary[0]["interrupted"].get<bool>());
+  // SIGINT in the middle: the frame in progress finishes, the summary and the BOP file are
+  // written, exit code 0.
+  r = testing::RunCommand("(" + args + " --threads 1 --bop " + (d.dir / "stopped.csv").string() + " > " + (d.dir / "stopped.jsonl").string() +
+                          " & pid=$!; sleep 3; kill -INT $pid; wait $pid)");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  const auto stopped = Lines(ReadFileBytes(d.dir / "stopped.jsonl"), "summary");
+  ASSERT_EQ(stopped.size(), 1u);
+  EXPECT_TRUE(stopped[0]["interrupted"].get<bool>());
+  EXPECT_LT(stopped[0]["frames"].get<int>(), 20);
+  EXPECT_GT(stopped[0]["frames"].get<int>(), 0);
+  EXPECT_TRUE(fs::exists(d.dir / "stopped.csv"));
 }
 
 }  // namespace

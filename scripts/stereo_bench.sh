@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# Stereo scale and distance accuracy (issue 8's figure): a model whose true size differs from the
+# file by 0.8-1.25, stereo pairs at 0.8-1.6 m, matched by match-online and judged by eval.
+#   scripts/stereo_bench.sh [OUT_DIR] [FRAMES] [BASELINE_M]   (defaults: stereo-bench-output 30 0.06)
+# Uses the YCB mug when ../shared/data is there, and a generated mug.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+build=${PROTOFIND_BUILD_DIR:-$root/build}
+out=${1:-$root/stereo-bench-output}
+frames=${2:-30}
+baseline=${3:-0.06}
+"$root/scripts/build.sh" >/dev/null
+pf="$build/offline/protofind"
+mo="$build/online/match-online"
+mkdir -p "$out"
+range() {  # distance min, max
+  cat <<YAML
+longitude_min_deg: -60
+longitude_max_deg: 60
+latitude_min_deg: 20
+latitude_max_deg: 50
+roll_min_deg: -5
+roll_max_deg: 5
+distance_min_m: $1
+distance_max_m: $2
+camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5, width: 640, height: 480}
+YAML
+}
+range 0.8 1.6 > "$out/scenes.yaml"
+# The monocular distance is the true one over the scale: the pack covers 0.8/1.25 - 1.6/0.8.
+range 0.64 2.0 > "$out/pack.yaml"
+"$pf" --log-level warn make-database --out "$out/database" --seed 5 --instances-per-class 4 --outliers-per-kind 0 >/dev/null
+python3 - "$out" <<'PY'
+import json, sys
+out = sys.argv[1]
+truth = json.load(open(out + "/database/truth.json"))["models"]
+for m in json.load(open(out + "/database/catalog.json"))["models"]:
+    if truth[m["uid"]]["class"] == "mug" and truth[m["uid"]]["role"] == "object":
+        entry = dict(m, file="database/" + m["file"])
+        json.dump({"format": "protofind-models", "format_version": 1, "label": "mug", "models": [entry]}, open(out + "/generated.json", "w"))
+        break
+PY
+models=("$out/generated.json")
+ycb="$root/../shared/data/models/ycb/models/025_mug/textured.obj"
+if [[ -f $ycb ]]; then
+  python3 - "$ycb" "$out/ycb_mug.json" <<'PY'
+import json, sys
+json.dump({"format": "protofind-models", "format_version": 1, "label": "mug",
+           "models": [{"uid": "025_mug", "name": "025_mug", "file": sys.argv[1], "units": "m", "up_axis": "+z"}]}, open(sys.argv[2], "w"))
+PY
+  models+=("$out/ycb_mug.json")
+else
+  echo "note: $ycb absent; the generated mug only"
+fi
+for model in "${models[@]}"; do
+  name=$(basename "$model" .json)
+  dir="$out/$name"
+  "$pf" --log-level warn build-views --models "$model" --pose-range "$out/pack.yaml" --out "$dir/pack.h5" >/dev/null
+  "$pf" --log-level warn render-scenes --models "$model" --pose-range "$out/scenes.yaml" --out "$dir/scenes" --frames "$frames" --seed 3 \
+    --stereo --baseline "$baseline" --scale-range 0.8 1.25 --clutter 2 >/dev/null
+  "$mo" --log-level warn --packs "$dir/pack.h5" --calib "$dir/scenes/calibration/intrinsics.yml" \
+    --stereo-calib "$dir/scenes/calibration/extrinsics.yml" --input "$dir/scenes/test/000001/rgb" \
+    --right "$dir/scenes/test/000001/rgb_right" --obj-id 1 --bop "$dir/det.csv" > "$dir/det.jsonl"
+  echo "== $name: $frames stereo frames at 0.8-1.6 m, true size 0.8-1.25 of the model, baseline $baseline m"
+  "$pf" --log-level warn eval --gt "$dir/scenes" --detections "$dir/det.jsonl" | grep -E "^(all|object)|scale error|distance error|time per"
+  python3 - "$dir/det.jsonl" <<'PY'
+import json, sys
+m = {"edges": 0, "ncc": 0, "none": 0}
+for line in open(sys.argv[1]):
+    j = json.loads(line)
+    if j.get("type") != "detection": continue
+    s = j.get("stereo")
+    m[s["method"] if s else "none"] += 1
+print("stereo method used: %(edges)d edges, %(ncc)d ncc, %(none)d without" % m)
+PY
+done
