@@ -49,6 +49,7 @@ struct Options {
   std::vector<int> obj_ids;
   int obj_id = 0;  // > 0: every model is this object
   bool refine = true;
+  double min_refined_score = 0.6;
   bool track = false;
   bool side_by_side = false;
 };
@@ -262,41 +263,66 @@ int Run(const Options& o) {
     // One pack's matches, refined (and dropped when the refined score falls short), with their
     // stereo scale and right-image pose.
     auto match_pack = [&](std::size_t pi, const SearchOptions& options, bool tracked) {
-      std::vector<Found> out;
-      for (const auto& m : Search(*packs[pi], pyramid, options)) {
+      // With refinement, more matches than asked for come from the search: the refined score on
+      // the full image tells the object from clutter better than the coarse search score, so
+      // the ranking, the overlap test and the number of matches are applied after it.
+      SearchOptions so = options;
+      if (o.refine && so.num_matches > 0) so.num_matches *= 4;
+      std::vector<Found> refined;
+      for (const auto& m : Search(*packs[pi], pyramid, so)) {
         Found fd;
         fd.pack = pi;
         fd.m = m;
         fd.tracked = tracked;
         fd.r.camera_from_object = m.camera_from_object;
         fd.r.score = m.score;
+        if (o.refine) {
+          // The matched view's edge points, pulled onto the full-resolution image edges, and
+          // the score recomputed there; a match whose edges do not hold up is dropped.
+          const auto& view = packs[pi]->models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)];
+          std::vector<EdgePoint> points;
+          for (const auto& f : view.features) points.push_back({f.point_m.cast<double>(), double(f.angle) + m.rotation_rad});
+          fd.r = RefinePose(points, pyramid[0], packs[pi]->camera, m.camera_from_object);
+          if (fd.r.score < o.min_refined_score) continue;
+        }
+        refined.push_back(std::move(fd));
+      }
+      std::stable_sort(refined.begin(), refined.end(), [](const Found& a, const Found& b) {
+        return a.m.model != b.m.model ? a.m.model < b.m.model : a.r.score > b.r.score;
+      });
+      std::vector<Found> out;
+      std::map<int, int> per_model;
+      for (auto& fd : refined) {
+        bool overlaps = false;
+        for (const auto& k : out) {
+          if (k.m.model != fd.m.model) continue;
+          const double inter = (k.m.box & fd.m.box).area();
+          overlaps = overlaps || inter / (k.m.box.area() + fd.m.box.area() - inter) > options.max_overlap;
+        }
+        if (overlaps || (options.num_matches > 0 && per_model[fd.m.model] >= options.num_matches)) continue;
+        per_model[fd.m.model]++;
+        out.push_back(std::move(fd));
+      }
+      for (auto& fd : out) {
+        if (!stereo) continue;
+        const Match& m = fd.m;
         const auto& view = packs[pi]->models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)];
         std::vector<EdgePoint> points;
-        for (const auto& f : view.features) points.push_back({f.point_m.cast<double>(), double(f.angle) + m.rotation_rad});
-        if (o.refine) {
-          // The matched view's edge points, pulled onto the full-resolution image edges. The
-          // score is recomputed at the refined pose, on the full image; a match whose edges do
-          // not hold up there is dropped.
-          fd.r = RefinePose(points, pyramid[0], packs[pi]->camera, m.camera_from_object);
-          if (fd.r.score < o.search.min_score) continue;
+        std::vector<Eigen::Vector3d> pts;
+        std::vector<double> angles;
+        for (const auto& f : view.features) {
+          points.push_back({f.point_m.cast<double>(), double(f.angle) + m.rotation_rad});
+          pts.push_back(points.back().point_m);
+          angles.push_back(points.back().normal_rad);
         }
-        if (stereo) {
-          std::vector<Eigen::Vector3d> pts;
-          std::vector<double> angles;
-          for (const auto& e : points) {
-            pts.push_back(e.point_m);
-            angles.push_back(e.normal_rad);
-          }
-          fd.sc = MeasureStereoScale(pts, angles, fd.r.camera_from_object, stereo_frame, calib->camera, stereo->baseline_m);
-          if (fd.sc.ok) {
-            // The monocular pose from the right image: the left one moved by the baseline (at the
-            // model's size, so by b / s) and refined on the right image's edges.
-            Eigen::Isometry3d from = fd.r.camera_from_object;
-            from.translation().x() -= stereo->baseline_m / fd.sc.scale;
-            fd.right_mono = RefinePose(points, stereo_frame.right, calib->camera, from);
-          }
+        fd.sc = MeasureStereoScale(pts, angles, fd.r.camera_from_object, stereo_frame, calib->camera, stereo->baseline_m);
+        if (fd.sc.ok) {
+          // The monocular pose from the right image: the left one moved by the baseline (at the
+          // model's size, so by b / s) and refined on the right image's edges.
+          Eigen::Isometry3d from = fd.r.camera_from_object;
+          from.translation().x() -= stereo->baseline_m / fd.sc.scale;
+          fd.right_mono = RefinePose(points, stereo_frame.right, calib->camera, from);
         }
-        out.push_back(std::move(fd));
       }
       return out;
     };
@@ -483,6 +509,9 @@ int main(int argc, char** argv) {
               app.add_option("--candidates", o->search.candidates, "top-level candidates tracked down per model")->capture_default_str();
               app.add_option("--threads", o->threads, "threads (0: all cores)")->capture_default_str();
               app.add_flag("!--no-refine", o->refine, "skip the least-squares pose refinement");
+              app.add_option("--min-refined-score", o->min_refined_score, "lowest score on the full image after refinement")
+                  ->capture_default_str()
+                  ->check(CLI::Range(0.0, 1.0));
               app.add_flag("--track", o->track, "narrow each frame's search around the last frame's objects (about +-10%); the full range when lost");
               app.add_flag("--side-by-side", o->side_by_side, "each --input frame holds the left and the right image side by side (needs --stereo-calib)");
               app.add_option("--scene-id", o->scene_id, "scene_id written with the detections")->capture_default_str();

@@ -75,20 +75,40 @@ echo "== 7. match-online: the view pack on the scene's stereo pairs (metric scal
 "$build/online/match-online" --log-level warn --packs "$out/mug_views.h5" --calib "$out/scene/calibration/intrinsics.yml" \
   --stereo-calib "$out/scene/calibration/extrinsics.yml" --right "$out/scene/test/000001/rgb_right" \
   --input "$out/scene/test/000001/rgb" --num-matches 1 --obj-id 1 --bop "$out/detections.csv" --overlay "$out/overlay" > "$out/detections.jsonl"
-python3 - "$out/detections.jsonl" <<'PY'
-import json, sys
-best = {}
-for line in open(sys.argv[1]):
+python3 - "$out" <<'PY'
+import json, math, sys
+out = sys.argv[1]
+dets, frames = {}, []
+for line in open(out + "/detections.jsonl"):
     d = json.loads(line)
-    if d["im_id"] not in best or d["score"] > best[d["im_id"]]["score"]:
-        best[d["im_id"]] = d
-for im, d in sorted(best.items()):
-    t = d["t_m"]
-    scale = f'scale {d["stereo"]["scale"]:.3f}' if d.get("stereo") else "no stereo scale"
-    print(f'  frame {im}: {d["model"]}  score {d["score"]:.2f}  at ({d["x_px"]:.0f}, {d["y_px"]:.0f}) px, '
-          f'{t[2]:.2f} m away, {scale}, {d["time_s"]*1000:.0f} ms')
+    if d.get("type") == "detection":
+        dets.setdefault(d["frame"], []).append(d)
+    elif d.get("type") == "frame":
+        frames.append(d)
+    elif d.get("type") == "summary":
+        summary = d
+gt = json.load(open(out + "/scene/test/000001/scene_gt.json"))
+info = json.load(open(out + "/scene/models/models_info.json"))
+true_scale = next(iter(info.values())).get("model_scale", 1.0)
+scene_model = json.load(open(out + "/scene_model.json"))["models"][0]["name"]
+own = open(out + "/detections_scene_model.jsonl", "w")
+for f in frames:
+    t = gt[str(f["im_id"])][0]["cam_t_m2c"]
+    print(f'  frame {f["im_id"]}: {f["detections"]} detections, {f["time_s"]*1000:.0f} ms; truth: the mug {math.dist(t, (0, 0, 0))/1000:.3f} m away, '
+          f'true size {true_scale:.3f} x its model')
+    for h in f["hypotheses"][:2]:
+        members = {m["model"] for m in h["models"]}
+        best = max((d for d in dets.get(f["frame"], []) if d["model"] in members), key=lambda d: d["score"])
+        scale = f'scale {best["stereo"]["scale"]:.3f} +- {best["stereo"]["scale_sigma"]:.3f} ({best["stereo"]["method"]})' if best.get("stereo") else "no stereo scale"
+        print(f'    object {h["rank"]}: "{h["label"]}" belief {h["belief"]:.2f}, {h["distance_m"]:.3f} m away (stereo), at ({best["x_px"]:.0f}, {best["y_px"]:.0f}) px, '
+              f'supported by {len(members)} model(s); best: {best["model"]}, {scale}')
+    for d in dets.get(f["frame"], []):
+        if d["model"] == scene_model:
+            own.write(json.dumps(d) + "\n")
+print(f'  {summary["frames"]} frames, {summary["detections"]} detections, {summary["time_per_frame_s"]*1000:.0f} ms per frame')
+print(f'  eval of the scene model\'s own detections ({scene_model}; the other models have frames of their own):')
 PY
-"$pf" eval --gt "$out/scene" --detections "$out/detections.jsonl" --min-visible 0.1 | sed 's/^/  /' | tail -5
+"$pf" eval --gt "$out/scene" --detections "$out/detections_scene_model.jsonl" --min-visible 0.1 | sed 's/^/  /' | tail -5
 echo
 echo "== outputs"
 echo "  database:      $out/database (truth in truth.json)"

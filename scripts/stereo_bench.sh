@@ -55,7 +55,8 @@ fi
 for model in "${models[@]}"; do
   name=$(basename "$model" .json)
   dir="$out/$name"
-  "$pf" --log-level warn build-views --models "$model" --pose-range "$out/pack.yaml" --out "$dir/pack.h5" >/dev/null
+  # Far mugs are 30-60 px: the views must reach level 1 (a budget of 20000 views a level).
+  "$pf" --log-level warn build-views --models "$model" --pose-range "$out/pack.yaml" --out "$dir/pack.h5" --max-views-per-level 20000 >/dev/null
   "$pf" --log-level warn render-scenes --models "$model" --pose-range "$out/scenes.yaml" --out "$dir/scenes" --frames "$frames" --seed 3 \
     --stereo --baseline "$baseline" --scale-range 0.8 1.25 --clutter 2 >/dev/null
   "$mo" --log-level warn --packs "$dir/pack.h5" --calib "$dir/scenes/calibration/intrinsics.yml" \

@@ -66,6 +66,13 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
       }
       m.levels.push_back(std::move(l));
     }
+    for (auto& l : m.levels) {
+      std::vector<float> r;
+      for (const auto& v : l.views) r.push_back(v.radius_px);
+      if (r.empty()) continue;
+      std::nth_element(r.begin(), r.begin() + long(r.size() / 2), r.end());
+      l.median_radius_px = r[r.size() / 2];
+    }
     // Children: the finer level's views that name a view as their parent.
     for (std::size_t li = 0; li + 1 < m.levels.size(); ++li) {
       const auto& parents = pm.levels[li].parent;
@@ -180,10 +187,10 @@ bool ViewAllowed(const SearchModels::View& view, const SearchOptions::PoseNarrow
 
 // Tracks a candidate from the top stored level down to the full image.
 Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, const std::vector<GradientLevel>& pyramid, Candidate c,
-                const SearchOptions& o, const std::vector<std::vector<char>>* allowed) {
+                const SearchOptions& o, const std::vector<std::vector<char>>* allowed, int top_index) {
   const int finest = m.levels.front().level;
   // Down the stored levels, through the view hierarchy.
-  for (int li = int(m.levels.size()) - 2; li >= 0; --li) {
+  for (int li = top_index - 1; li >= 0; --li) {
     const auto& level = m.levels[std::size_t(li)];
     const auto& parent = m.levels[std::size_t(li + 1)].views[std::size_t(c.view)];
     const GradientLevel& g = pyramid[std::size_t(level.level)];
@@ -247,7 +254,11 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       roll_hi = std::min(roll_hi, nw.roll_max_rad);
       if (roll_lo > roll_hi) continue;
     }
-    const auto& top = m.levels.back();
+    // The scan starts on the coarsest stored level where the object still has some size: on a
+    // coarser one a far object is a few pixels and every textured place scores like it.
+    int top_index = int(m.levels.size()) - 1;
+    while (top_index > 0 && m.levels[std::size_t(top_index)].median_radius_px < o.min_top_radius_px) top_index--;
+    const auto& top = m.levels[std::size_t(top_index)];
     if (std::size_t(top.level) >= pyramid.size()) {
       throw InputError("search: the image is too small for the pack's pyramid level " + std::to_string(top.level));
     }
@@ -285,7 +296,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       const auto& view = top.views[vi];
       const std::size_t n = view.features.size();
       if (n == 0 || n > 2600) return;  // 16-bit sums; no view of a pyramid's top has that many
-      if (narrow_views && !allowed.back()[vi]) return;
+      if (narrow_views && !allowed[std::size_t(top_index)][vi]) return;
       std::vector<std::uint16_t> score(std::size_t(w * h));
       const double step = 1.0 / std::max(2.0f, view.radius_px);
       const int steps = std::max(1, int(std::ceil((roll_hi - roll_lo) / step - 1e-9)) + 1);
@@ -343,7 +354,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     }
     std::vector<Candidate> tracked(kept.size());
     tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) {
-      tracked[i] = Track(m, models.camera, pyramid, kept[i], o, narrow_views ? &allowed : nullptr);
+      tracked[i] = Track(m, models.camera, pyramid, kept[i], o, narrow_views ? &allowed : nullptr, top_index);
     });
     std::vector<Match> matches;
     const CameraIntrinsics& k = models.camera;

@@ -33,6 +33,7 @@ struct SearchOptions {
   int levels = 0;             // pyramid levels to use; 0: those of the pack
   double roll_min_rad = 0, roll_max_rad = 0;  // in-plane rotation range; both 0: the pack's
   int candidates = 64;        // top-level candidates tracked down, per model
+  float min_top_radius_px = 8;  // the scan starts on the coarsest stored level whose views' median radius reaches this
   int per_place = 8;          // of them, at most this many near one place (views the top level cannot tell apart)
   // Narrowing of the pose range at search time (see PoseNarrowing): `narrow` for every model,
   // or per model (index into SearchModels::models) where `per_model` has an active entry.
@@ -69,6 +70,7 @@ class SearchModels {
   };
   struct Level {
     int level = 0;
+    float median_radius_px = 0;  // of the views' features
     std::vector<View> views;
   };
   struct Model {
