@@ -60,7 +60,15 @@ CameraCalibration FromOpenCv(const fs::path& path, std::optional<std::pair<int, 
   else if (!fs["width"].empty()) fs["width"] >> w;
   if (!fs["image_height"].empty()) fs["image_height"] >> h;
   else if (!fs["height"].empty()) fs["height"] >> h;
-  if ((w <= 0 || h <= 0) && fallback) std::tie(w, h) = *fallback;
+  if ((w <= 0 || h <= 0) && fallback) {
+    // The file does not say its image size: the frames' is taken, if the principal point is
+    // plausible for it (a calibration of another resolution puts it far off the middle).
+    std::tie(w, h) = *fallback;
+    if (std::abs(c.camera.cx - 0.5 * w) > 0.25 * w || std::abs(c.camera.cy - 0.5 * h) > 0.25 * h) {
+      throw InputError(where + ": has no image size, and its principal point (" + std::to_string(c.camera.cx) + ", " + std::to_string(c.camera.cy) +
+                       ") does not fit " + std::to_string(w) + "x" + std::to_string(h) + " frames: a calibration for another resolution?");
+    }
+  }
   if (w <= 0 || h <= 0) throw InputError(where + ": image_width / image_height are missing");
   c.camera.width = w;
   c.camera.height = h;
@@ -132,8 +140,60 @@ CameraIntrinsics StereoCalibration::rectified_camera() const {
   return c;
 }
 
+namespace {
+
+bool IsRosCameraInfo(const fs::path& path) {
+  const std::string text = ReadFileBytes(path);
+  if (text.rfind("%YAML", 0) == 0 || text.find("<opencv_storage>") != std::string::npos) return false;
+  try {
+    const YAML::Node doc = YAML::Load(text);
+    return doc.IsMap() && doc["camera_matrix"] && doc["projection_matrix"];
+  } catch (const YAML::Exception&) {
+    return false;
+  }
+}
+
+// A ROS stereo pair: left and right camera_info, each with rectification_matrix (R1 / R2) and
+// projection_matrix (P1 / P2; the right one's P[0][3] = -f b).
+StereoCalibration FromRosPair(const fs::path& left, const fs::path& right, double units_per_metre) {
+  StereoCalibration s;
+  s.left = ReadCameraCalibration(left);
+  s.right = ReadCameraCalibration(right);
+  auto matrices = [](const fs::path& p, Eigen::Matrix3d* r, Eigen::Matrix<double, 3, 4>* pm) {
+    const YAML::Node doc = YAML::Load(ReadFileBytes(p));
+    const auto rv = Data(doc["rectification_matrix"], p.string(), "rectification_matrix", 9);
+    const auto pv = Data(doc["projection_matrix"], p.string(), "projection_matrix", 12);
+    for (int i = 0; i < 9; ++i) (*r)(i / 3, i % 3) = rv[std::size_t(i)];
+    for (int i = 0; i < 12; ++i) (*pm)(i / 4, i % 4) = pv[std::size_t(i)];
+  };
+  matrices(left, &s.R1, &s.P1);
+  matrices(right, &s.R2, &s.P2);
+  s.P1.col(3) /= units_per_metre;
+  s.P2.col(3) /= units_per_metre;
+  if (s.left.camera.width != s.right.camera.width || s.left.camera.height != s.right.camera.height) {
+    throw InputError(left.string() + " and " + right.string() + ": the two cameras' image sizes differ");
+  }
+  if (!(s.P2(0, 0) > 0)) throw InputError(right.string() + ": projection_matrix has no focal length");
+  s.baseline_m = -s.P2(0, 3) / s.P2(0, 0);
+  if (!(s.baseline_m >= 0.01 && s.baseline_m <= 5)) {
+    throw InputError(right.string() + ": the baseline (-P[0][3] / P[0][0]) comes out as " + std::to_string(s.baseline_m) +
+                     " m; is this the right camera's file, and T in the unit of --calib-units?");
+  }
+  // x_rect_right = x_rect_left - (b, 0, 0): the pair's R and T in the unrectified frames.
+  s.R = s.R2.transpose() * s.R1;
+  s.T = -s.baseline_m * s.R2.transpose().col(0);
+  return s;
+}
+
+}  // namespace
+
 StereoCalibration ReadStereoCalibration(const fs::path& intrinsics, const fs::path& extrinsics, double units_per_metre, std::pair<int, int> size) {
   if (!(units_per_metre > 0)) throw UsageError("--calib-units: must be a unit of length");
+  if (IsRosCameraInfo(extrinsics)) {
+    StereoCalibration s = FromRosPair(intrinsics, extrinsics, units_per_metre);
+    s.rectified = s.R1.isIdentity(1e-9) && s.R2.isIdentity(1e-9) && !s.left.has_distortion() && !s.right.has_distortion();
+    return s;
+  }
   StereoCalibration s;
   s.left = ReadCameraCalibration(intrinsics, size);
   // The right camera: M2 / D2 of the same file.

@@ -42,6 +42,8 @@ struct StereoCalibration {
   CameraIntrinsics rectified_camera() const;
 };
 
+// Also a ROS stereo pair: `intrinsics` the left and `extrinsics` the right camera_info (with
+// rectification_matrix and projection_matrix; the baseline from the right P[0][3] = -f b).
 StereoCalibration ReadStereoCalibration(const std::filesystem::path& intrinsics, const std::filesystem::path& extrinsics, double units_per_metre,
                                         std::pair<int, int> size);
 

@@ -178,6 +178,21 @@ TEST(MatchOnline, StereoPairGivesTheObjectsTrueSize) {
   }
   std::sort(sbs.begin(), sbs.end());
   EXPECT_EQ(sbs, scales);
+  // Left and right swapped: every disparity is negative; no scale, a reason, and the loop goes on.
+  r = testing::RunCommand(d.mo + "--packs " + (d.dir / "pack.h5").string() + calib + " --input " + (d.dir / "stereo/test/000001/rgb_right").string() +
+                          " --right " + (d.dir / "stereo/test/000001/rgb").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  int swapped = 0;
+  std::istringstream in3(r.output);
+  while (std::getline(in3, line)) {
+    if (line.empty() || line[0] != '{') continue;
+    const auto j = nlohmann::json::parse(line);
+    if (j["type"] != "detection") continue;
+    EXPECT_TRUE(j["stereo"].is_null()) << line;
+    EXPECT_NE(j.value("stereo_failure", "").find("swapped"), std::string::npos) << line;
+    swapped++;
+  }
+  EXPECT_GE(swapped, 2) << r.output;
   // A baseline in the wrong unit is refused.
   r = testing::RunCommand(d.mo + "--packs " + (d.dir / "pack.h5").string() + calib + frames + " --calib-units mm");
   EXPECT_EQ(r.exit_code, 3) << r.output;

@@ -10,6 +10,7 @@
 #include <cmath>
 
 #include "common/error.h"
+#include "common/files.h"
 #include "common/random.h"
 #include "formats/calibration.h"
 #include "online/io/frame_source.h"
@@ -119,6 +120,42 @@ TEST(StereoCalibration, GeneratedPairsGiveTheirBaselineAndRectifyOntoRows) {
   EXPECT_GE(found, 8);
   EXPECT_LT(median, 0.5);
   EXPECT_LT(worst, 0.5);
+  // The same calibration as a ROS stereo pair of camera_info files reads the same.
+  auto ros = [&](const fs::path& path, const cv::Mat& k, const cv::Mat& d, const cv::Mat& r, const cv::Mat& p) {
+    auto list = [](const cv::Mat& m) {
+      std::string out;
+      for (int i = 0; i < int(m.total()); ++i) out += (i ? ", " : "") + std::to_string(m.at<double>(i));
+      return out;
+    };
+    const std::string text = "image_width: 640\nimage_height: 480\ncamera_name: head\ncamera_matrix: {rows: 3, cols: 3, data: [" + list(k) +
+                             "]}\ndistortion_model: plumb_bob\ndistortion_coefficients: {rows: 1, cols: 5, data: [" + list(d) +
+                             "]}\nrectification_matrix: {rows: 3, cols: 3, data: [" + list(r) + "]}\nprojection_matrix: {rows: 3, cols: 4, data: [" + list(p) + "]}\n";
+    WriteFileAtomic(path, text);
+  };
+  ros(dir / "left.yaml", result.M1, result.D1, result.R1, result.P1);
+  ros(dir / "right.yaml", result.M2, result.D2, result.R2, result.P2);
+  const auto from_ros = ReadStereoCalibration(dir / "left.yaml", dir / "right.yaml", 1.0, {size.width, size.height});
+  EXPECT_NEAR(from_ros.baseline_m, stereo.baseline_m, 1e-3 * stereo.baseline_m);
+  EXPECT_NEAR(from_ros.rectified_camera().fx, stereo.rectified_camera().fx, 1e-6);
+  EXPECT_TRUE(from_ros.R.isApprox(stereo.R, 1e-3)) << from_ros.R << "\n" << stereo.R;
+  int found_ros = 0;
+  EXPECT_LT(RowAgreement(StereoRectifier(from_ros, size), left, right, board.inner_corners, &found_ros).first, 0.5);
+  EXPECT_GE(found_ros, 8);
+  // A right camera_info whose P carries no baseline is refused.
+  ros(dir / "right0.yaml", result.M2, result.D2, result.R2, result.P1);
+  EXPECT_THROW(ReadStereoCalibration(dir / "left.yaml", dir / "right0.yaml", 1.0, {size.width, size.height}), Error);
+  // An intrinsics file without an image size whose principal point does not fit the frames.
+  {
+    cv::FileStorage fs((dir / "other_size.yml").string(), cv::FileStorage::WRITE);
+    fs << "M1" << (cv::Mat_<double>(3, 3) << 1040, 0, 644, 0, 1040, 472, 0, 0, 1) << "D1" << cv::Mat::zeros(1, 5, CV_64F) << "M2"
+       << (cv::Mat_<double>(3, 3) << 1040, 0, 644, 0, 1040, 472, 0, 0, 1) << "D2" << cv::Mat::zeros(1, 5, CV_64F);
+  }
+  try {
+    ReadStereoCalibration(dir / "other_size.yml", dir / "extrinsics.yml", 1.0, {size.width, size.height});
+    ADD_FAILURE() << "a 1280x960 calibration was taken for 640x480 frames";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("another resolution"), std::string::npos) << e.what();
+  }
   // Frames of another size than the calibration's are refused, naming both sizes.
   try {
     StereoRectifier wrong(stereo, cv::Size(320, 240));
