@@ -14,3 +14,8 @@ add_executable(calibrate_stereo calibrate_stereo_main.cpp)
 set_target_properties(calibrate_stereo PROPERTIES OUTPUT_NAME calibrate-stereo)
 protofind_target(calibrate_stereo)
 target_link_libraries(calibrate_stereo PRIVATE protofind_online)
+
+# Benchmark beside OpenCV's LINE-2D (cv::linemod from opencv_contrib's rgbd module).
+add_executable(bench_match search/match_bench.cpp)
+protofind_target(bench_match)
+target_link_libraries(bench_match PRIVATE protofind_online opencv_rgbd)

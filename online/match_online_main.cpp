@@ -5,6 +5,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <atomic>
 #include <csignal>
@@ -488,6 +490,10 @@ int Run(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Each frame allocates its pyramid anew (tens of MB); keeping freed memory in the process
+  // instead of returning it to the system saves the page faults of the next frame.
+  mallopt(M_MMAP_THRESHOLD, 512 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1024 << 20);
   Command c{"match-online", "find the objects of view packs in camera frames", [](CLI::App& app) {
               auto o = std::make_shared<Options>();
               app.add_option("--packs", o->packs, "view packs (.h5) of build-views")->required();

@@ -48,7 +48,9 @@ GradientLevel Gradients(const cv::Mat& image, float min_contrast) {
   level.magnitude = best_mag;
   level.angle.create(image.size(), CV_32F);
   level.bins.create(image.size(), CV_8U);
+  level.direction.create(image.size(), CV_32FC2);
   for (int y = 0; y < image.rows; ++y) {
+    float* d = level.direction.ptr<float>(y);
     const float* gx = best_dx.ptr<float>(y);
     const float* gy = best_dy.ptr<float>(y);
     const float* m = best_mag.ptr<float>(y);
@@ -59,7 +61,10 @@ GradientLevel Gradients(const cv::Mat& image, float min_contrast) {
       if (t < 0) t += M_PI;
       if (t >= M_PI) t -= M_PI;
       a[x] = float(t);
-      b[x] = m[x] >= min_contrast && m[x] > 0.f ? uchar(1u << OrientationBin(t)) : uchar(0);
+      const bool strong = m[x] >= min_contrast && m[x] > 0.f;
+      b[x] = strong ? uchar(1u << OrientationBin(t)) : uchar(0);
+      d[2 * x] = strong ? gx[x] / m[x] : 0.f;
+      d[2 * x + 1] = strong ? gy[x] / m[x] : 0.f;
     }
   }
   return level;

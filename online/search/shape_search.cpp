@@ -29,6 +29,8 @@ void SearchOptions::Check() const {
 
 namespace {
 
+constexpr std::size_t kSparseFeatures = 320;
+
 double Wrap(double a) {  // to [0, pi)
   a = std::fmod(a, M_PI);
   return a < 0 ? a + M_PI : a;
@@ -58,10 +60,13 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
         view.distance_m = pl.view_params[3 * v + 2];
         for (std::uint64_t i = pl.feature_offsets[v]; i < pl.feature_offsets[v + 1]; ++i) {
           const float* f = &pl.features[6 * i];
-          Feature feature{float(f[0] - k.cx), float(f[1] - k.cy), f[2], Eigen::Vector3f(f[3], f[4], f[5])};
+          Feature feature{float(f[0] - k.cx), float(f[1] - k.cy), f[2], std::cos(f[2]), std::sin(f[2]), Eigen::Vector3f(f[3], f[4], f[5])};
           view.radius_px = std::max(view.radius_px, std::hypot(feature.dx, feature.dy));
           view.features.push_back(feature);
         }
+        // An even subset for the position search while tracking (all features score the result).
+        const std::size_t n = view.features.size(), keep = std::min<std::size_t>(n, kSparseFeatures);
+        for (std::size_t i = 0; i < keep; ++i) view.sparse.push_back(view.features[i * n / keep]);
         l.views.push_back(std::move(view));
       }
       m.levels.push_back(std::move(l));
@@ -98,18 +103,30 @@ double ScoreAt(const std::vector<SearchModels::Feature>& features, const Gradien
   const double n = double(features.size());
   if (n == 0) return 0;
   double sum = 0;
+  // |cos(feature angle + r - image angle)| as |n_r . g| of unit vectors: no trigonometry per
+  // feature; pixels without direction hold (0, 0).
+  const float c = float(std::cos(r)), s = float(std::sin(r));
+  // PlaceFeature as one homography of the offsets (K R diag(scale / f, scale / f, 1)), in float.
+  Eigen::Matrix3d hd = Eigen::Matrix3d::Zero();
+  hd << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1;
+  hd = hd * R * Eigen::Vector3d(scale / k.fx, scale / k.fy, 1.0).asDiagonal();
+  const Eigen::Matrix3f H = hd.cast<float>();
+  const double stop_a = n * (1 - greediness) * (min_score - 1), stop_b = (1 - greediness) + greediness * min_score;
   for (std::size_t j = 0; j < features.size(); ++j) {
     const auto& f = features[j];
-    const Eigen::Vector2d u = PlaceFeature(k, R, f, scale);
-    const int px = int(std::lround(u.x())), py = int(std::lround(u.y()));
-    if (px >= 0 && py >= 0 && px < w && py < h && level.bins.at<uchar>(py, px)) {
-      sum += std::abs(std::cos(f.angle + r - level.angle.at<float>(py, px)));
+    const float iz = 1.f / (H(2, 0) * f.dx + H(2, 1) * f.dy + H(2, 2));
+    const float ux = (H(0, 0) * f.dx + H(0, 1) * f.dy + H(0, 2)) * iz, uy = (H(1, 0) * f.dx + H(1, 1) * f.dy + H(1, 2)) * iz;
+    if (ux >= -0.5f && uy >= -0.5f) {
+      const int px = int(ux + 0.5f), py = int(uy + 0.5f);
+      if (px < w && py < h) {
+        const float* g = level.direction.ptr<float>(py) + 2 * px;
+        sum += std::abs((c * f.nx - s * f.ny) * g[0] + (s * f.nx + c * f.ny) * g[1]);
+      }
     }
     // HALCON-style termination: safe (the rest all perfect would not reach min_score) blended
-    // with greedy (the rest scoring like those so far would not).
-    const double done = double(j + 1);
-    const double safe = min_score - 1 + done / n, greedy = min_score * done / n;
-    if (sum / n < (1 - greediness) * safe + greediness * greedy) return sum / n;
+    // with greedy (the rest scoring like those so far would not); in sums, the bound after j + 1
+    // features is stop_a + stop_b (j + 1).
+    if (sum < stop_a + stop_b * double(j + 1)) return sum / n;
   }
   return sum / n;
 }
@@ -207,12 +224,14 @@ Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, co
         const double r = c.r + t * step;
         for (int dy = -2; dy <= 2; ++dy)
           for (int dx = -2; dx <= 2; ++dx) {
-            const double s = ScoreAt(view.features, g, k, x0 + dx, y0 + dy, r, 1.0, o.min_score * 0.9, o.greediness);
+            const double s = ScoreAt(view.sparse, g, k, x0 + dx, y0 + dy, r, 1.0, o.min_score * 0.9, o.greediness);
             if (s > best.score) best = {s, v, x0 + dx, y0 + dy, r};
           }
       }
     }
     if (best.score < 0) return {-1, 0, 0, 0, 0};  // a view with no children: the hierarchy ends
+    // The placement found with the subset, scored with all of the view's features.
+    best.score = ScoreAt(level.views[std::size_t(best.view)].features, g, k, best.x, best.y, best.r, 1.0, 0.0, 0.0);
     c = best;
   }
   // Below the finest stored level: that view's features, scaled up, place the match more
@@ -230,7 +249,7 @@ Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, co
     for (int t = -1; t <= 1; ++t)
       for (int dy = -2; dy <= 2; ++dy)
         for (int dx = -2; dx <= 2; ++dx) {
-          const double s = ScoreAt(view.features, g, k, x0 + dx, y0 + dy, c.r + t * step, scale, o.min_score * 0.9, o.greediness);
+          const double s = ScoreAt(view.sparse, g, k, x0 + dx, y0 + dy, c.r + t * step, scale, o.min_score * 0.9, o.greediness);
           if (s > best.score) best = {s, c.view, x0 + dx, y0 + dy, c.r + t * step};
         }
     c = best;

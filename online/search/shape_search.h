@@ -25,7 +25,7 @@
 namespace protofind {
 
 struct SearchOptions {
-  double min_score = 0.7;     // [0, 1]
+  double min_score = 0.5;     // [0, 1] (HALCON's default too)
   double greediness = 0.8;    // [0, 1]: 0 scores every feature; 1 stops as soon as the score can no longer be reached, betting on the rest
   int num_matches = 1;        // per model; 0: all above min_score
   double max_overlap = 0.5;   // bounding-box IoU above which the weaker of two matches is dropped
@@ -59,12 +59,14 @@ class SearchModels {
   struct Feature {
     float dx, dy;        // level pixels, relative to the object centre's projection
     float angle;         // [0, pi)
+    float nx, ny;        // (cos, sin) of angle
     Eigen::Vector3f point_m;  // object frame
   };
   struct View {
     Eigen::Isometry3d camera_from_object;  // looking at the object centre, roll 0
     double distance_m = 0;
     std::vector<Feature> features;
+    std::vector<Feature> sparse;  // an even subset of at most 96, for the position search
     std::vector<int> children;  // on the next finer stored level
     float radius_px = 0;        // largest feature offset
   };

@@ -293,10 +293,12 @@ TEST(MatchOnline, TrackingNarrowsTheSearchAndASignalEndsTheLoopWithASummary) {
   ASSERT_EQ(summary.size(), 1u);
   EXPECT_EQ(summary[0]["frames"], 20);
   EXPECT_FALSE(summary[0]["interrupted"].get<bool>());
-  // SIGINT in the middle: the frame in progress finishes, the summary and the BOP file are
-  // written, exit code 0.
-  r = testing::RunCommand("(" + args + " --threads 1 --bop " + (d.dir / "stopped.csv").string() + " > " + (d.dir / "stopped.jsonl").string() +
-                          " & pid=$!; sleep 3; kill -INT $pid; wait $pid)");
+  // SIGINT once the first frame is out: the frame in progress finishes, the summary and the BOP
+  // file are written, exit code 0.
+  const std::string jsonl = (d.dir / "stopped.jsonl").string();
+  r = testing::RunCommand("(" + args + " --threads 1 --bop " + (d.dir / "stopped.csv").string() + " > " + jsonl +
+                          " & pid=$!; for i in $(seq 600); do grep -q '\"type\":\"frame\"' " + jsonl +
+                          " 2>/dev/null && break; sleep 0.05; done; kill -INT $pid; wait $pid)");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   const auto stopped = Lines(ReadFileBytes(d.dir / "stopped.jsonl"), "summary");
   ASSERT_EQ(stopped.size(), 1u);

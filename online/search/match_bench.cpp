@@ -1,0 +1,183 @@
+// bench_match: match-online's search against OpenCV's LINE-2D (cv::linemod, opencv_contrib) on
+// the same frames, with LINE-2D templates made from the same views.
+//
+//   bench_match PACK.h5 BOP_SCENES_DIR [--frames N]
+//
+// The pack's finest level must be level 0 (full resolution) with roll 0 (LINE-2D has no in-plane
+// rotation search); each of its views becomes one LINE-2D template of the default detector
+// (getDefaultLINE: gradient modality, pyramid T = {5, 8}) through addSyntheticTemplate, with 63
+// of the view's features (LINE-2D's own default count) on each of its two pyramid levels. A frame
+// counts as found when the best detection's object centre lies within 10 px of the truth. Prints
+// per-frame times of both on one thread, ours on two threads, and both recalls.
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/rgbd/linemod.hpp>
+#include <tbb/global_control.h>
+
+#include <malloc.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <string>
+
+#include "common/error.h"
+#include "common/json_file.h"
+#include "formats/view_pack.h"
+#include "online/io/frame_source.h"
+#include "online/refine/pose_refinement.h"
+#include "online/search/gradient_pyramid.h"
+#include "online/search/shape_search.h"
+
+namespace fs = std::filesystem;
+using namespace protofind;
+
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+struct Frame {
+  cv::Mat image;
+  Eigen::Isometry3d truth;  // camera from object, metres
+};
+
+// The object centre the views look at, in the object frame, from one view.
+Eigen::Vector3d ObjectCentre(const SearchModels::View& v) { return v.camera_from_object.inverse() * Eigen::Vector3d(0, 0, v.distance_m); }
+
+cv::Ptr<cv::linemod::Detector> MakeLineModDetector(const SearchModels& models, std::vector<cv::Point2f>* centres) {
+  auto detector = cv::linemod::getDefaultLINE();
+  const int levels = detector->pyramidLevels();
+  const auto& views = models.models[0].levels.front().views;
+  for (const auto& v : views) {
+    // 63 features spread over the view's list, on each pyramid level (coordinates halved).
+    const std::size_t n = v.features.size(), keep = std::min<std::size_t>(63, n);
+    std::vector<cv::linemod::Template> templates(static_cast<std::size_t>(levels));
+    int min_x = 1 << 30, min_y = 1 << 30;
+    for (const auto& f : v.features) {
+      min_x = std::min(min_x, int(std::floor(f.dx)));
+      min_y = std::min(min_y, int(std::floor(f.dy)));
+    }
+    for (int l = 0; l < levels; ++l) {
+      auto& t = templates[std::size_t(l)];
+      t.pyramid_level = l;
+      int max_x = 0, max_y = 0;
+      std::map<std::pair<int, int>, bool> used;
+      for (std::size_t i = 0; i < keep; ++i) {
+        const auto& f = v.features[i * n / keep];
+        const int x = int(std::floor((f.dx - min_x) / (1 << l))), y = int(std::floor((f.dy - min_y) / (1 << l)));
+        if (used[{x, y}]) continue;
+        used[{x, y}] = true;
+        const int label = int(f.angle * 180 / M_PI / 22.5) & 7;
+        t.features.emplace_back(x, y, label);
+        max_x = std::max(max_x, x);
+        max_y = std::max(max_y, y);
+      }
+      t.width = max_x + 1;
+      t.height = max_y + 1;
+    }
+    detector->addSyntheticTemplate(templates, "object");
+    centres->emplace_back(float(-min_x), float(-min_y));
+  }
+  return detector;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  mallopt(M_MMAP_THRESHOLD, 512 << 20);  // as match-online: freed frame buffers stay in the process
+  mallopt(M_TRIM_THRESHOLD, 1024 << 20);
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: bench_match PACK.h5 BOP_SCENES_DIR [--frames N]\n");
+    return 2;
+  }
+  try {
+    int max_frames = 1 << 30;
+    for (int i = 3; i + 1 < argc; ++i) {
+      if (std::string(argv[i]) == "--frames") max_frames = std::stoi(argv[i + 1]);
+    }
+    const SearchModels models(ReadViewPack(argv[1]), argv[1]);
+    if (models.models.empty() || models.models[0].levels.front().level != 0) throw InputError(std::string(argv[1]) + ": the finest level must be 0");
+    const auto& finest = models.models[0].levels.front();
+    const CameraIntrinsics& k = models.camera;
+    const Eigen::Vector3d centre = ObjectCentre(finest.views.front());
+    // Frames and their truth.
+    const fs::path scene = fs::path(argv[2]) / "test/000001";
+    const auto gt = ReadJsonFile(scene / "scene_gt.json");
+    std::vector<Frame> frames;
+    for (const auto& p : ImagesInFolder(scene / "rgb")) {
+      if (int(frames.size()) >= max_frames) break;
+      Frame f;
+      f.image = cv::imread(p.string(), cv::IMREAD_COLOR);
+      const auto& g = gt.at(std::to_string(std::stoi(p.stem().string())))[0];
+      Eigen::Matrix3d r;
+      for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = g["cam_R_m2c"][std::size_t(i)].get<double>();
+      f.truth.setIdentity();
+      f.truth.linear() = r;
+      f.truth.translation() = Eigen::Vector3d(g["cam_t_m2c"][0].get<double>(), g["cam_t_m2c"][1].get<double>(), g["cam_t_m2c"][2].get<double>()) / 1000;
+      frames.push_back(f);
+    }
+    auto truth_px = [&](const Frame& f) { return k.Project(f.truth * centre); };
+    std::printf("pack: %zu views at level 0 (%s); %zu frames %dx%d\n", finest.views.size(), argv[1], frames.size(), k.width, k.height);
+
+    // Ours: the search and the refinement of its best match, as match-online runs them.
+    auto ours = [&](int threads, int* found) {
+      tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+      SearchOptions o;
+      *found = 0;
+      const auto start = std::chrono::steady_clock::now();
+      for (const auto& f : frames) {
+        int levels = models.models[0].levels.back().level + 1;
+        const auto pyramid = BuildGradientPyramid(f.image, {levels, o.min_contrast});
+        o.num_matches = 4;
+        double best = -1;
+        Eigen::Vector2d at(-1e9, -1e9);
+        for (const auto& m : Search(models, pyramid, o)) {
+          const auto& view = finest.views[std::size_t(m.view)];
+          std::vector<EdgePoint> points;
+          for (const auto& ft : view.features) points.push_back({ft.point_m.cast<double>(), double(ft.angle) + m.rotation_rad});
+          const RefinedPose r = RefinePose(points, pyramid[0], k, m.camera_from_object);
+          if (r.score > best) {
+            best = r.score;
+            at = k.Project(r.camera_from_object * centre);
+          }
+        }
+        if (best >= 0.6 && (at - truth_px(f)).norm() <= 10) ++*found;
+      }
+      return Seconds(start) / double(frames.size());
+    };
+    int found1 = 0, found2 = 0;
+    const double t1 = ours(1, &found1);
+    const double t2 = ours(2, &found2);
+
+    // LINE-2D on one thread.
+    cv::setNumThreads(1);
+    std::vector<cv::Point2f> offsets;
+    const auto build_start = std::chrono::steady_clock::now();
+    auto detector = MakeLineModDetector(models, &offsets);
+    const double build_s = Seconds(build_start);
+    int found_lm = 0;
+    const auto lm_start = std::chrono::steady_clock::now();
+    for (const auto& f : frames) {
+      std::vector<cv::linemod::Match> matches;
+      detector->match({f.image}, 80.f, matches, {"object"});
+      if (matches.empty()) continue;
+      const auto& m = matches.front();  // the most similar
+      const Eigen::Vector2d at(m.x + offsets[std::size_t(m.template_id)].x, m.y + offsets[std::size_t(m.template_id)].y);
+      if ((at - truth_px(f)).norm() <= 10) found_lm++;
+    }
+    const double t_lm = Seconds(lm_start) / double(frames.size());
+    const double n = double(frames.size());
+    std::printf("LINE-2D (cv::linemod, %d templates, made in %.2f s), 1 thread: %.1f ms per frame, recall %.3f\n", detector->numTemplates(), build_s,
+                1000 * t_lm, found_lm / n);
+    std::printf("match-online search + refinement, 1 thread: %.1f ms per frame, recall %.3f (%.1fx LINE-2D's speed)\n", 1000 * t1, found1 / n, t_lm / t1);
+    std::printf("match-online search + refinement, 2 threads: %.1f ms per frame, recall %.3f (%.2fx one thread)\n", 1000 * t2, found2 / n, t1 / t2);
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_match: %s\n", e.what());
+    return 3;
+  }
+}
