@@ -31,3 +31,44 @@ echo "== alignment and morphing (bars: recovery >= 95%, 10k x 10k in < 0.5 s on 
 echo
 echo "== edge views (bars: 500 views/s/core at 640x480; Table IV builds in < 5 s on 2 cores)"
 "$build/offline/bench_views" 2>&1 | grep -v "\[info\]"
+
+echo
+echo "== matching beside OpenCV's LINE-2D, ~2,500 views of the mug at 640x480 (bars: 3x LINE-2D's speed on one thread at equal recall; 2 threads 1.7x one)"
+cat > "$out/match_range.yaml" <<'YAML'
+longitude_min_deg: -15
+longitude_max_deg: 15
+latitude_min_deg: 30
+latitude_max_deg: 40
+roll_min_deg: 0
+roll_max_deg: 0
+distance_min_m: 0.6
+distance_max_m: 0.67
+camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5, width: 640, height: 480}
+YAML
+ycb="$root/../shared/data/models/ycb/models/025_mug/textured.obj"
+if [[ -f $ycb ]]; then
+  python3 - "$ycb" "$out/match_model.json" <<'PY'
+import json, sys
+json.dump({"format": "protofind-models", "format_version": 1, "label": "mug",
+           "models": [{"uid": "025_mug", "name": "025_mug", "file": sys.argv[1], "units": "m", "up_axis": "+z"}]}, open(sys.argv[2], "w"))
+PY
+else
+  echo "note: $ycb absent; a generated mug instead"
+  python3 - "$out" <<'PY'
+import json, sys
+out = sys.argv[1]
+truth = json.load(open(out + "/database/truth.json"))["models"]
+m = next(m for m in json.load(open(out + "/database/catalog.json"))["models"] if truth[m["uid"]]["class"] == "mug" and truth[m["uid"]]["role"] == "object")
+json.dump({"format": "protofind-models", "format_version": 1, "label": "mug", "models": [dict(m, file="database/" + m["file"])]}, open(out + "/match_model.json", "w"))
+PY
+fi
+rm -rf "$out/match_pack.h5" "$out/match_pack.h5.parts" "$out/match_scenes"
+"$build/offline/protofind" --log-level warn build-views --models "$out/match_model.json" --pose-range "$out/match_range.yaml" \
+  --out "$out/match_pack.h5" --finest-level 0 --max-views-per-level 50000 >/dev/null
+"$build/offline/protofind" --log-level warn render-scenes --models "$out/match_model.json" --pose-range "$out/match_range.yaml" \
+  --out "$out/match_scenes" --frames 30 --seed 4 --scale-range 1 1 --clutter 3 >/dev/null
+"$build/online/bench_match" "$out/match_pack.h5" "$out/match_scenes"
+
+echo
+echo "== stereo scale and distance at 0.8-1.6 m (bars: median errors <= 1%)"
+"$root/scripts/stereo_bench.sh" "$out/stereo" 30 0.06
