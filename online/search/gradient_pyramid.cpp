@@ -21,6 +21,19 @@ int OrientationBin(double angle_rad) {
 
 namespace {
 
+// atan2 to about 1e-5 rad (a minimax polynomial of atan on [0, 1] and the octant symmetries):
+// several times faster than std::atan2, and far finer than any use of the angle needs.
+double FastAtan2(float y, float x) {
+  const double ax = std::abs(double(x)), ay = std::abs(double(y));
+  if (ax == 0 && ay == 0) return 0;
+  const bool swap = ay > ax;
+  const double z = swap ? ax / ay : ay / ax, z2 = z * z;
+  double a = z * (0.99997726 + z2 * (-0.33262347 + z2 * (0.19354346 + z2 * (-0.11643287 + z2 * (0.05265332 + z2 * -0.01172120)))));
+  if (swap) a = M_PI_2 - a;
+  if (x < 0) a = M_PI - a;
+  return y < 0 ? -a : a;
+}
+
 GradientLevel Gradients(const cv::Mat& image, float min_contrast) {
   GradientLevel level;
   std::vector<cv::Mat> channels;
@@ -57,7 +70,7 @@ GradientLevel Gradients(const cv::Mat& image, float min_contrast) {
     float* a = level.angle.ptr<float>(y);
     uchar* b = level.bins.ptr<uchar>(y);
     for (int x = 0; x < image.cols; ++x) {
-      double t = std::atan2(double(gy[x]), double(gx[x]));
+      double t = FastAtan2(gy[x], gx[x]);
       if (t < 0) t += M_PI;
       if (t >= M_PI) t -= M_PI;
       a[x] = float(t);

@@ -70,3 +70,32 @@ TEST(GradientPyramid, BadInput) {
 
 }  // namespace
 }  // namespace protofind
+
+namespace protofind {
+namespace {
+
+TEST(GradientPyramid, DirectionsMatchTheExactAngleEverywhere) {
+  // A disc: every gradient direction occurs on its rim.
+  cv::Mat img(96, 96, CV_8U, cv::Scalar(20));
+  cv::circle(img, {48, 48}, 30, cv::Scalar(220), cv::FILLED, cv::LINE_AA);
+  const auto level = BuildGradientPyramid(img, {1, 10.f})[0];
+  int checked = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      if (!level.bins.at<uchar>(y, x)) continue;
+      const auto d = level.direction.at<cv::Vec2f>(y, x);
+      double exact = std::atan2(double(d[1]), double(d[0]));
+      if (exact < 0) exact += M_PI;
+      if (exact >= M_PI) exact -= M_PI;
+      const double got = level.angle.at<float>(y, x);
+      const double diff = std::min(std::abs(got - exact), M_PI - std::abs(got - exact));
+      EXPECT_LT(diff, 1e-4) << x << "," << y;
+      EXPECT_NEAR(std::hypot(d[0], d[1]), 1.0, 1e-5);
+      EXPECT_NE(level.bins.at<uchar>(y, x) & (1 << OrientationBin(exact)), 0) << x << "," << y;
+      checked++;
+    }
+  EXPECT_GT(checked, 300);
+}
+
+}  // namespace
+}  // namespace protofind
