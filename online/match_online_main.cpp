@@ -8,8 +8,6 @@
 #include <malloc.h>
 
 #include <algorithm>
-#include <atomic>
-#include <csignal>
 #include <map>
 #include <chrono>
 #include <cmath>
@@ -20,6 +18,7 @@
 #include "common/error.h"
 #include "common/files.h"
 #include "common/log.h"
+#include "common/stop_signals.h"
 #include "common/threading.h"
 #include "common/version.h"
 #include "formats/calibration.h"
@@ -103,27 +102,6 @@ SearchOptions TrackingOptions(const SearchOptions& base, const PackTrack& t, con
   return s;
 }
 
-// SIGINT / SIGTERM end the frame loop after the frame in progress.
-std::atomic<bool> g_stop{false};
-bool StopRequested() { return g_stop.load(); }
-class StopOnSignal {
- public:
-  StopOnSignal() {
-    struct sigaction sa {};
-    sa.sa_handler = [](int) { g_stop.store(true); };
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, &old_int_);
-    sigaction(SIGTERM, &sa, &old_term_);
-  }
-  ~StopOnSignal() {
-    sigaction(SIGINT, &old_int_, nullptr);
-    sigaction(SIGTERM, &old_term_, nullptr);
-  }
-
- private:
-  struct sigaction old_int_ {}, old_term_ {};
-};
-
 void CheckCamera(const CameraIntrinsics& pack, const CameraIntrinsics& calib, const std::string& pack_name, const std::string& calib_name) {
   const bool same = pack.width == calib.width && pack.height == calib.height && std::abs(pack.fx / calib.fx - 1) < 0.01 &&
                     std::abs(pack.fy / calib.fy - 1) < 0.01 && std::abs(pack.cx - calib.cx) < 2 && std::abs(pack.cy - calib.cy) < 2;
@@ -155,7 +133,8 @@ void DrawOverlay(cv::Mat* image, const SearchModels& models, const Match& m) {
 }
 
 int Run(const Options& o) {
-  const StopOnSignal stop_signals;
+  // SIGINT / SIGTERM end the frame loop after the frame in progress.
+  const StopSignals stop_signals;
   o.search.Check();
   const auto limit = LimitThreads(o.threads);
   // Packs: each becomes its own set of models; all must be for the calibration's camera.
@@ -210,7 +189,7 @@ int Run(const Options& o) {
   double total_time = 0;
   std::vector<PackTrack> tracks(packs.size());
   bool camera_stopped = false;
-  while (!StopRequested()) {
+  while (!StopRequested().load()) {
     if (!frames.Next(&frame, &name, &im_id)) {
       camera_stopped = frames.stopped();
       break;
@@ -473,7 +452,7 @@ int Run(const Options& o) {
     }
     frame_index++;
   }
-  const bool interrupted = StopRequested();
+  const bool interrupted = StopRequested().load();
   if (frame_index == 0 && !interrupted) throw InputError(o.input + ": no frame could be read");
   if (!o.bop.empty()) WriteBopCsv(o.bop, bop);
   std::cout << nlohmann::json({{"type", "summary"}, {"frames", frame_index}, {"detections", total},

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "common/error.h"
+#include "common/stop_signals.h"
 #include "common/files.h"
 #include "common/hash.h"
 #include "common/json_file.h"
@@ -82,34 +83,9 @@ std::string BuildViewsOptions::ContentJson() const {
   return os.str();
 }
 
-std::atomic<bool>& BuildStopRequested() {
-  static std::atomic<bool> stop{false};
-  return stop;
-}
+std::atomic<bool>& BuildStopRequested() { return StopRequested(); }
 
 namespace {
-
-extern "C" void OnStopSignal(int) { BuildStopRequested().store(true); }
-
-// SIGTERM (Slurm's time limit, scancel) and SIGINT (Ctrl-C) request a clean stop while a build
-// runs; the previous handlers come back afterwards.
-class StopSignals {
- public:
-  StopSignals() {
-    struct sigaction sa {};
-    sa.sa_handler = OnStopSignal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGTERM, &sa, &old_term_);
-    sigaction(SIGINT, &sa, &old_int_);
-  }
-  ~StopSignals() {
-    sigaction(SIGTERM, &old_term_, nullptr);
-    sigaction(SIGINT, &old_int_, nullptr);
-  }
-
- private:
-  struct sigaction old_term_ {}, old_int_ {};
-};
 
 constexpr char kUnitMagic[8] = {'P', 'F', 'U', 'N', 'I', 'T', '0', '1'};
 
