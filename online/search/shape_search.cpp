@@ -77,6 +77,7 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
       if (r.empty()) continue;
       std::nth_element(r.begin(), r.begin() + long(r.size() / 2), r.end());
       l.median_radius_px = r[r.size() / 2];
+      for (const auto& v : l.views) l.features += v.features.size();
     }
     // Children: the finer level's views that name a view as their parent.
     for (std::size_t li = 0; li + 1 < m.levels.size(); ++li) {
@@ -275,8 +276,17 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     }
     // The scan starts on the coarsest stored level where the object still has some size: on a
     // coarser one a far object is a few pixels and every textured place scores like it.
+    // But not where scanning every view at every position would cost more than
+    // `max_top_scan` feature additions.
     int top_index = int(m.levels.size()) - 1;
-    while (top_index > 0 && m.levels[std::size_t(top_index)].median_radius_px < o.min_top_radius_px) top_index--;
+    auto scan_cost = [&](int li) {
+      const auto& l = m.levels[std::size_t(li)];
+      const auto& g = pyramid[std::size_t(std::min<std::size_t>(std::size_t(l.level), pyramid.size() - 1))];
+      return double(l.features) * double(g.bins.cols) * double(g.bins.rows);
+    };
+    while (top_index > 0 && m.levels[std::size_t(top_index)].median_radius_px < o.min_top_radius_px && scan_cost(top_index - 1) <= o.max_top_scan) {
+      top_index--;
+    }
     const auto& top = m.levels[std::size_t(top_index)];
     if (std::size_t(top.level) >= pyramid.size()) {
       throw InputError("search: the image is too small for the pack's pyramid level " + std::to_string(top.level));

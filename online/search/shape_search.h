@@ -33,7 +33,8 @@ struct SearchOptions {
   int levels = 0;             // pyramid levels to use; 0: those of the pack
   double roll_min_rad = 0, roll_max_rad = 0;  // in-plane rotation range; both 0: the pack's
   int candidates = 64;        // top-level candidates tracked down, per model
-  float min_top_radius_px = 8;  // the scan starts on the coarsest stored level whose views' median radius reaches this
+  float min_top_radius_px = 8;  // the scan starts on the coarsest stored level whose views' median radius reaches this,
+  double max_top_scan = 5e9;    // unless scanning that level (features x pixels, one roll step) costs more than this
   int per_place = 8;          // of them, at most this many near one place (views the top level cannot tell apart)
   // Narrowing of the pose range at search time (see PoseNarrowing): `narrow` for every model,
   // or per model (index into SearchModels::models) where `per_model` has an active entry.
@@ -73,6 +74,7 @@ class SearchModels {
   struct Level {
     int level = 0;
     float median_radius_px = 0;  // of the views' features
+    std::size_t features = 0;    // of all views
     std::vector<View> views;
   };
   struct Model {
