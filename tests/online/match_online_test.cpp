@@ -230,11 +230,11 @@ TEST(MatchOnline, ModelsOfOneObjectFormAHypothesisAndAWrongModelIsUnsupported) {
   for (auto& v : big.vertices) v *= 1.1;
   WriteMesh(d.dir / "pitcher_big.ply", big);
   Rng rng2(9);
-  WriteMesh(d.dir / "pan.ply", kitchen::Build("bowl", rng2, 3));
+  WriteMesh(d.dir / "bowl.ply", kitchen::Build("bowl", rng2, 3));
   const nlohmann::json manifest = {{"format", "protofind-models"}, {"format_version", 1}, {"label", "pitcher"},
                                    {"models", {{{"uid", "p"}, {"name", "pitcher"}, {"file", "pitcher.ply"}},
                                                {{"uid", "pb"}, {"name", "pitcher_big"}, {"file", "pitcher_big.ply"}},
-                                               {{"uid", "pan"}, {"name", "pan"}, {"file", "pan.ply"}}}}};
+                                               {{"uid", "bowl"}, {"name", "bowl"}, {"file", "bowl.ply"}}}}};
   WriteFileAtomic(d.dir / "three.json", manifest.dump());
   auto r = testing::RunCommand(d.pf + "build-views --models " + (d.dir / "three.json").string() + " --pose-range " + (d.dir / "range.yaml").string() +
                                " --out " + (d.dir / "three.h5").string() + " --finest-level 2 --max-views-per-level 20000");
@@ -250,9 +250,9 @@ TEST(MatchOnline, ModelsOfOneObjectFormAHypothesisAndAWrongModelIsUnsupported) {
     EXPECT_TRUE(best["chosen"].get<bool>());
     std::set<std::string> members;
     for (const auto& m : best["models"]) members.insert(m["model"].get<std::string>());
-    EXPECT_EQ(members.count("pan"), 0u) << f.dump();
-    ASSERT_TRUE(f["model_supports"].contains("pan")) << f.dump();
-    EXPECT_FALSE(f["model_supports"]["pan"].get<bool>()) << f.dump();
+    EXPECT_EQ(members.count("bowl"), 0u) << f.dump();
+    ASSERT_TRUE(f["model_supports"].contains("bowl")) << f.dump();
+    EXPECT_FALSE(f["model_supports"]["bowl"].get<bool>()) << f.dump();
     if (members.count("pitcher") && members.count("pitcher_big")) {
       grouped++;
       EXPECT_TRUE(f["model_supports"]["pitcher"].get<bool>());
