@@ -55,6 +55,20 @@ struct Options {
   bool side_by_side = false;
 };
 
+// The matched view's 3D edge points with their normals' image directions at the match.
+std::vector<EdgePoint> MatchEdgePoints(const SearchModels& models, const Match& m) {
+  const auto& view = models.models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)];
+  std::vector<EdgePoint> points;
+  points.reserve(view.features.size());
+  for (const auto& f : view.features) points.push_back({f.point_m.cast<double>(), double(f.angle) + m.rotation_rad});
+  return points;
+}
+
+// Row-major 3x3, as the JSON lines carry rotations.
+nlohmann::json RowMajor(const Eigen::Matrix3d& r) {
+  return {r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2)};
+}
+
 // A detection of one frame with everything measured about it.
 struct Found {
   std::size_t pack = 0;
@@ -260,10 +274,7 @@ int Run(const Options& o) {
         if (o.refine) {
           // The matched view's edge points, pulled onto the full-resolution image edges, and
           // the score recomputed there; a match whose edges do not hold up is dropped.
-          const auto& view = packs[pi]->models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)];
-          std::vector<EdgePoint> points;
-          for (const auto& f : view.features) points.push_back({f.point_m.cast<double>(), double(f.angle) + m.rotation_rad});
-          fd.r = RefinePose(points, pyramid[0], packs[pi]->camera, m.camera_from_object);
+          fd.r = RefinePose(MatchEdgePoints(*packs[pi], m), pyramid[0], packs[pi]->camera, m.camera_from_object);
           if (fd.r.score < o.min_refined_score) continue;
         }
         refined.push_back(std::move(fd));
@@ -275,28 +286,15 @@ int Run(const Options& o) {
       std::map<int, int> per_model;
       for (auto& fd : refined) {
         bool overlaps = false;
-        for (const auto& k : out) {
-          if (k.m.model != fd.m.model) continue;
-          const double inter = (k.m.box & fd.m.box).area();
-          overlaps = overlaps || inter / (k.m.box.area() + fd.m.box.area() - inter) > options.max_overlap;
-        }
+        for (const auto& k : out) overlaps = overlaps || (k.m.model == fd.m.model && BoxIoU(k.m.box, fd.m.box) > options.max_overlap);
         if (overlaps || (options.num_matches > 0 && per_model[fd.m.model] >= options.num_matches)) continue;
         per_model[fd.m.model]++;
         out.push_back(std::move(fd));
       }
       for (auto& fd : out) {
         if (!stereo) continue;
-        const Match& m = fd.m;
-        const auto& view = packs[pi]->models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)];
-        std::vector<EdgePoint> points;
-        std::vector<Eigen::Vector3d> pts;
-        std::vector<double> angles;
-        for (const auto& f : view.features) {
-          points.push_back({f.point_m.cast<double>(), double(f.angle) + m.rotation_rad});
-          pts.push_back(points.back().point_m);
-          angles.push_back(points.back().normal_rad);
-        }
-        fd.sc = MeasureStereoScale(pts, angles, fd.r.camera_from_object, stereo_frame, calib->camera, stereo->baseline_m);
+        const std::vector<EdgePoint> points = MatchEdgePoints(*packs[pi], fd.m);
+        fd.sc = MeasureStereoScale(points, fd.r.camera_from_object, stereo_frame, calib->camera, stereo->baseline_m);
         if (fd.sc.ok) {
           // The monocular pose from the right image: the left one moved by the baseline (at the
           // model's size, so by b / s) and refined on the right image's edges.
@@ -344,7 +342,7 @@ int Run(const Options& o) {
                              {"label", model.label},
                              {"score", rp.score},
                              {"search_score", m.score},
-                             {"R", {r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2)}},
+                             {"R", RowMajor(r)},
                              {"t_m", {t.x(), t.y(), t.z()}},
                              {"x_px", m.x},
                              {"y_px", m.y},
@@ -369,9 +367,8 @@ int Run(const Options& o) {
         line["t_m"] = {ts.x(), ts.y(), ts.z()};
         line["scale"] = sc.scale;
         if (const auto& rm = found[fi].right_mono) {
-          const Eigen::Matrix3d rr = rm->camera_from_object.linear();
           const Eigen::Vector3d tr = rm->camera_from_object.translation();
-          line["mono_right"] = {{"R", {rr(0, 0), rr(0, 1), rr(0, 2), rr(1, 0), rr(1, 1), rr(1, 2), rr(2, 0), rr(2, 1), rr(2, 2)}},
+          line["mono_right"] = {{"R", RowMajor(rm->camera_from_object.linear())},
                                 {"t_m", {tr.x(), tr.y(), tr.z()}}, {"score", rm->score}};
         }
       } else if (stereo) {

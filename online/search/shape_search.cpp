@@ -419,10 +419,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     std::vector<Match> final_matches;
     for (const auto& mt : matches) {
       bool overlaps = false;
-      for (const auto& f : final_matches) {
-        const double inter = (mt.box & f.box).area();
-        overlaps = overlaps || inter / (mt.box.area() + f.box.area() - inter) > o.max_overlap;
-      }
+      for (const auto& f : final_matches) overlaps = overlaps || BoxIoU(mt.box, f.box) > o.max_overlap;
       if (overlaps) continue;
       final_matches.push_back(mt);
       if (o.num_matches > 0 && int(final_matches.size()) >= o.num_matches) break;

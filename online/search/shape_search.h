@@ -104,6 +104,13 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
 // rolls it by r (camera `k` of the level the pixel is on).
 Eigen::Matrix3d PlacementRotation(const CameraIntrinsics& k, double x, double y, double r);
 
+// Intersection over union of two image boxes (the overlap that max_overlap bounds).
+inline double BoxIoU(const cv::Rect2d& a, const cv::Rect2d& b) {
+  const double inter = (a & b).area();
+  const double uni = a.area() + b.area() - inter;
+  return uni > 0 ? inter / uni : 0.0;
+}
+
 // Where a view's feature lands under a placement rotation (feature offsets times `scale`).
 inline Eigen::Vector2d PlaceFeature(const CameraIntrinsics& k, const Eigen::Matrix3d& placement, const SearchModels::Feature& f, double scale) {
   return k.Project(placement * Eigen::Vector3d(scale * f.dx / k.fx, scale * f.dy / k.fy, 1.0));

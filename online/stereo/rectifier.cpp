@@ -1,6 +1,7 @@
 #include "online/stereo/rectifier.h"
 
 #include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <string>
@@ -12,9 +13,8 @@ namespace protofind {
 namespace {
 
 cv::Mat ToCv(const Eigen::MatrixXd& m) {
-  cv::Mat c(int(m.rows()), int(m.cols()), CV_64F);
-  for (int i = 0; i < c.rows; ++i)
-    for (int j = 0; j < c.cols; ++j) c.at<double>(i, j) = m(i, j);
+  cv::Mat c;
+  cv::eigen2cv(m, c);
   return c;
 }
 

@@ -183,16 +183,16 @@ DisparityEstimate NccDisparity(const Projected& p, const StereoFrame& f, double 
 
 }  // namespace
 
-StereoScale MeasureStereoScale(const std::vector<Eigen::Vector3d>& points, const std::vector<double>& angles, const Eigen::Isometry3d& left_pose,
-                               const StereoFrame& frame, const CameraIntrinsics& k, double baseline_m, const StereoScaleOptions& o) {
+StereoScale MeasureStereoScale(const std::vector<EdgePoint>& points, const Eigen::Isometry3d& left_pose, const StereoFrame& frame,
+                               const CameraIntrinsics& k, double baseline_m, const StereoScaleOptions& o) {
   StereoScale out;
   Projected p;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Vector3d c = left_pose * points[i];
+  for (const auto& e : points) {
+    const Eigen::Vector3d c = left_pose * e.point_m;
     if (c.z() <= 1e-6) continue;
     p.uv.push_back(k.Project(c));
     p.z.push_back(c.z());
-    p.angle.push_back(angles[i]);
+    p.angle.push_back(e.normal_rad);
   }
   if (p.uv.size() < 6) {
     out.failure = "too few edge points in front of the camera";

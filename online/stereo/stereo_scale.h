@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "common/camera.h"
+#include "online/refine/pose_refinement.h"
 #include "online/search/gradient_pyramid.h"
 
 namespace protofind {
@@ -63,10 +64,9 @@ struct StereoFrame {
   cv::Mat left_grey, right_grey;  // CV_8U
 };
 
-// `points` in the object frame with their edge normals' image angles under `left_pose`; `k` the
-// rectified left camera; `baseline_m` the pair's baseline.
-StereoScale MeasureStereoScale(const std::vector<Eigen::Vector3d>& points, const std::vector<double>& normal_angles,
-                               const Eigen::Isometry3d& left_pose, const StereoFrame& frame, const CameraIntrinsics& k, double baseline_m,
+// `points`: the matched view's edge points with their normals' image angles under `left_pose`;
+// `k` the rectified left camera; `baseline_m` the pair's baseline.
+StereoScale MeasureStereoScale(const std::vector<EdgePoint>& points, const Eigen::Isometry3d& left_pose, const StereoFrame& frame, const CameraIntrinsics& k, double baseline_m,
                                const StereoScaleOptions& options = {});
 
 }  // namespace protofind
