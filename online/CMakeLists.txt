@@ -3,6 +3,9 @@
 add_library(protofind_online STATIC search/gradient_pyramid.cpp search/shape_search.cpp refine/pose_refinement.cpp stereo/stereo_scale.cpp
   stereo/rectifier.cpp stereo/stereo_calibrate.cpp io/frame_source.cpp belief/hypotheses.cpp)
 protofind_target(protofind_online)
+# The matcher's loops: no code here reads errno or floating-point exception flags, and without
+# them sqrt, divisions and compares vectorise.
+target_compile_options(protofind_online PRIVATE -fno-math-errno -fno-trapping-math)
 target_link_libraries(protofind_online PUBLIC protofind_formats protofind_common opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs opencv_videoio TBB::tbb)
 
 add_executable(match_online match_online_main.cpp)

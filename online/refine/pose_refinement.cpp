@@ -29,8 +29,8 @@ bool ProjectEdge(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const
 // Gradient magnitude at a pixel with a direction compatible with `normal`, else 0.
 double EdgeStrength(const GradientLevel& g, int x, int y, const Eigen::Vector2d& normal, double min_cos) {
   if (x < 0 || y < 0 || x >= g.magnitude.cols || y >= g.magnitude.rows || !g.bins.at<uchar>(y, x)) return 0;
-  const double a = g.angle.at<float>(y, x);
-  if (std::abs(std::cos(a) * normal.x() + std::sin(a) * normal.y()) < min_cos) return 0;
+  const cv::Vec2f d = g.direction.at<cv::Vec2f>(y, x);
+  if (std::abs(d[0] * normal.x() + d[1] * normal.y()) < min_cos) return 0;
   return g.magnitude.at<float>(y, x);
 }
 
@@ -136,9 +136,9 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
     Eigen::Vector2d u, n;
     if (!ProjectEdge(k, pose, p, &c, &u, &n)) continue;
     const int x = int(std::lround(u.x())), y = int(std::lround(u.y()));
-    if (x < 0 || y < 0 || x >= level.angle.cols || y >= level.angle.rows || !level.bins.at<uchar>(y, x)) continue;
-    const double a = level.angle.at<float>(y, x);
-    sum += std::abs(std::cos(a) * n.x() + std::sin(a) * n.y());
+    if (x < 0 || y < 0 || x >= level.direction.cols || y >= level.direction.rows || !level.bins.at<uchar>(y, x)) continue;
+    const cv::Vec2f d = level.direction.at<cv::Vec2f>(y, x);
+    sum += std::abs(d[0] * n.x() + d[1] * n.y());
   }
   out.score = sum / double(prepared.size());
   return out;

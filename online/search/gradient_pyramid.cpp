@@ -1,6 +1,8 @@
 #include "online/search/gradient_pyramid.h"
 
 #include <opencv2/imgproc.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include <cmath>
 
@@ -21,65 +23,97 @@ int OrientationBin(double angle_rad) {
 
 namespace {
 
-// atan2 to about 1e-5 rad (a minimax polynomial of atan on [0, 1] and the octant symmetries):
-// several times faster than std::atan2, and far finer than any use of the angle needs.
-double FastAtan2(float y, float x) {
-  const double ax = std::abs(double(x)), ay = std::abs(double(y));
-  if (ax == 0 && ay == 0) return 0;
-  const bool swap = ay > ax;
-  const double z = swap ? ax / ay : ay / ax, z2 = z * z;
-  double a = z * (0.99997726 + z2 * (-0.33262347 + z2 * (0.19354346 + z2 * (-0.11643287 + z2 * (0.05265332 + z2 * -0.01172120)))));
-  if (swap) a = M_PI_2 - a;
-  if (x < 0) a = M_PI - a;
-  return y < 0 ? -a : a;
+// tan of the bin borders 11.25, 33.75, 56.25 and 78.75 degrees.
+constexpr float kBinBorderTan[4] = {0.19891237f, 0.66817864f, 1.49660576f, 5.02733949f};
+
+// One row: from the channels' Sobel responses (planar, `C` of them) to magnitude, unit
+// direction and bin. Branch-free loops over plain arrays, so that they vectorise.
+template <int C>
+void GradientRow(const short* const* gx, const short* const* gy, int cols, float min_squared, float* __restrict scratch, float* __restrict magnitude,
+                 float* __restrict direction, uchar* __restrict bins) {
+  float* __restrict ux = scratch;
+  float* __restrict uy = scratch + cols;
+  const short* __restrict x0 = gx[0];
+  const short* __restrict y0 = gy[0];
+  const short* __restrict x1 = gx[C > 1 ? 1 : 0];
+  const short* __restrict y1 = gy[C > 1 ? 1 : 0];
+  const short* __restrict x2 = gx[C > 2 ? 2 : 0];
+  const short* __restrict y2 = gy[C > 2 ? 2 : 0];
+  for (int x = 0; x < cols; ++x) {
+    int bx = x0[x], by = y0[x], bq = bx * bx + by * by;
+    if constexpr (C == 3) {
+      const int u1 = x1[x], v1 = y1[x], q1 = u1 * u1 + v1 * v1;
+      const int u2 = x2[x], v2 = y2[x], q2 = u2 * u2 + v2 * v2;
+      const bool m1 = q1 > bq;
+      bx = m1 ? u1 : bx;
+      by = m1 ? v1 : by;
+      bq = m1 ? q1 : bq;
+      const bool m2 = q2 > bq;
+      bx = m2 ? u2 : bx;
+      by = m2 ? v2 : by;
+      bq = m2 ? q2 : bq;
+    }
+    const float u = float(bx), v = float(by), w = float(bq);
+    const float len = std::sqrt(w);
+    magnitude[x] = 0.125f * len;
+    const float strong = w >= min_squared ? 1.f : 0.f;
+    const float inv = strong / std::max(len, 1.f);
+    ux[x] = u * inv;
+    uy[x] = v * inv;
+    // The bin, polarity ignored, by comparisons instead of atan2 (the same bin as
+    // OrientationBin of the angle, except exactly on a border): fold to y >= 0, count the
+    // borders c_i the angle from the nearer x axis passes (k = sum c_i, c_i only when c_i-1),
+    // mirror for x < 0. 1 << k is 1 + c0 + 2 c1 + 4 c2 + 8 c3; 1 << ((8 - k) & 7) is
+    // 256 - 128 c0 - 64 c1 - 32 c2 - 16 c3, or 1 when k = 0.
+    const int flip = int(v < 0) | (int(v == 0) & int(u < 0));
+    const float fu = flip ? -u : u, fv = flip ? -v : v, au = std::abs(fu);
+    const int c0 = fv > au * kBinBorderTan[0], c1 = fv > au * kBinBorderTan[1], c2 = fv > au * kBinBorderTan[2], c3 = fv > au * kBinBorderTan[3];
+    const int right = 1 + c0 + 2 * c1 + 4 * c2 + 8 * c3, left = 256 - 128 * c0 - 64 * c1 - 32 * c2 - 16 * c3 - 255 * (1 - c0);
+    bins[x] = uchar((fu >= 0 ? right : left) * int(strong));
+  }
+  for (int x = 0; x < cols; ++x) {
+    direction[2 * x] = ux[x];
+    direction[2 * x + 1] = uy[x];
+  }
 }
 
 GradientLevel Gradients(const cv::Mat& image, float min_contrast) {
   GradientLevel level;
-  std::vector<cv::Mat> channels;
+  // 16-bit Sobel of each channel; per pixel the channel with the strongest gradient.
+  std::vector<cv::Mat> channels, dx, dy;
   cv::split(image, channels);
-  cv::Mat best_dx, best_dy, best_mag;
-  for (const cv::Mat& c : channels) {
-    cv::Mat dx, dy;
-    // Divided by 8 so that a step of h grey levels gives a magnitude of about h / 2 per pixel
-    // over the 3-pixel Sobel support, independent of the kernel's weights.
-    cv::Sobel(c, dx, CV_32F, 1, 0, 3, 1.0 / 8.0);
-    cv::Sobel(c, dy, CV_32F, 0, 1, 3, 1.0 / 8.0);
-    cv::Mat mag;
-    cv::magnitude(dx, dy, mag);
-    if (best_mag.empty()) {
-      best_dx = dx;
-      best_dy = dy;
-      best_mag = mag;
-    } else {
-      const cv::Mat stronger = mag > best_mag;
-      dx.copyTo(best_dx, stronger);
-      dy.copyTo(best_dy, stronger);
-      mag.copyTo(best_mag, stronger);
-    }
+  dx.resize(channels.size());
+  dy.resize(channels.size());
+  for (std::size_t c = 0; c < channels.size(); ++c) {
+    cv::Sobel(channels[c], dx[c], CV_16S, 1, 0, 3);
+    cv::Sobel(channels[c], dy[c], CV_16S, 0, 1, 3);
   }
-  level.magnitude = best_mag;
-  level.angle.create(image.size(), CV_32F);
+  const int cols = image.cols, nc = int(channels.size());
+  level.magnitude.create(image.size(), CV_32F);
   level.bins.create(image.size(), CV_8U);
   level.direction.create(image.size(), CV_32FC2);
-  for (int y = 0; y < image.rows; ++y) {
-    float* d = level.direction.ptr<float>(y);
-    const float* gx = best_dx.ptr<float>(y);
-    const float* gy = best_dy.ptr<float>(y);
-    const float* m = best_mag.ptr<float>(y);
-    float* a = level.angle.ptr<float>(y);
-    uchar* b = level.bins.ptr<uchar>(y);
-    for (int x = 0; x < image.cols; ++x) {
-      double t = FastAtan2(gy[x], gx[x]);
-      if (t < 0) t += M_PI;
-      if (t >= M_PI) t -= M_PI;
-      a[x] = float(t);
-      const bool strong = m[x] >= min_contrast && m[x] > 0.f;
-      b[x] = strong ? uchar(1u << OrientationBin(t)) : uchar(0);
-      d[2 * x] = strong ? gx[x] / m[x] : 0.f;
-      d[2 * x + 1] = strong ? gy[x] / m[x] : 0.f;
+  // Magnitudes divided by 8 so that a step of h grey levels gives about h / 2 per pixel over
+  // the 3-pixel Sobel support, independent of the kernel's weights.
+  const float min_squared = std::max(1.f, 64.f * min_contrast * min_contrast);
+  tbb::parallel_for(tbb::blocked_range<int>(0, image.rows, 16), [&](const tbb::blocked_range<int>& rows) {
+    std::vector<float> scratch(2 * static_cast<std::size_t>(cols));
+    for (int y = rows.begin(); y < rows.end(); ++y) {
+      const short* gx[3];
+      const short* gy[3];
+      for (int c = 0; c < nc; ++c) {
+        gx[c] = dx[std::size_t(c)].ptr<short>(y);
+        gy[c] = dy[std::size_t(c)].ptr<short>(y);
+      }
+      float* m = level.magnitude.ptr<float>(y);
+      float* d = level.direction.ptr<float>(y);
+      uchar* b = level.bins.ptr<uchar>(y);
+      if (nc == 3) {
+        GradientRow<3>(gx, gy, cols, min_squared, scratch.data(), m, d, b);
+      } else {
+        GradientRow<1>(gx, gy, cols, min_squared, scratch.data(), m, d, b);
+      }
     }
-  }
+  });
   return level;
 }
 

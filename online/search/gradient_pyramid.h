@@ -16,9 +16,8 @@ struct GradientPyramidOptions {
 
 struct GradientLevel {
   cv::Mat magnitude;  // CV_32F, grey levels per pixel
-  cv::Mat angle;      // CV_32F, radians in [0, pi): polarity ignored
   cv::Mat bins;       // CV_8U, 1 << bin for bins of pi/8 centred on 0, pi/8, ...; 0 below min_contrast
-  cv::Mat direction;  // CV_32FC2, the unit gradient (x, y); (0, 0) below min_contrast
+  cv::Mat direction;  // CV_32FC2, the unit gradient (x, y); (0, 0) below min_contrast (its angle mod pi is the direction)
 };
 
 // Number of orientation bins of GradientLevel::bins.

@@ -124,18 +124,27 @@ int main(int argc, char** argv) {
     std::printf("pack: %zu views at level 0 (%s); %zu frames %dx%d\n", finest.views.size(), argv[1], frames.size(), k.width, k.height);
 
     // Ours: the search and the refinement of its best match, as match-online runs them.
-    auto ours = [&](int threads, int* found) {
+    struct Stages {
+      double pyramid = 0, search = 0, refine = 0;
+    };
+    auto ours = [&](int threads, int* found, Stages* stages) {
       tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
       SearchOptions o;
       *found = 0;
       const auto start = std::chrono::steady_clock::now();
       for (const auto& f : frames) {
         int levels = models.models[0].levels.back().level + 1;
+        auto t = std::chrono::steady_clock::now();
         const auto pyramid = BuildGradientPyramid(f.image, {levels, o.min_contrast});
+        stages->pyramid += Seconds(t);
         o.num_matches = 4;
         double best = -1;
         Eigen::Vector2d at(-1e9, -1e9);
-        for (const auto& m : Search(models, pyramid, o)) {
+        t = std::chrono::steady_clock::now();
+        const auto matches = Search(models, pyramid, o);
+        stages->search += Seconds(t);
+        t = std::chrono::steady_clock::now();
+        for (const auto& m : matches) {
           const auto& view = finest.views[std::size_t(m.view)];
           std::vector<EdgePoint> points;
           for (const auto& ft : view.features) points.push_back({ft.point_m.cast<double>(), double(ft.angle) + m.rotation_rad});
@@ -145,13 +154,15 @@ int main(int argc, char** argv) {
             at = k.Project(r.camera_from_object * centre);
           }
         }
+        stages->refine += Seconds(t);
         if (best >= 0.6 && (at - truth_px(f)).norm() <= 10) ++*found;
       }
       return Seconds(start) / double(frames.size());
     };
     int found1 = 0, found2 = 0;
-    const double t1 = ours(1, &found1);
-    const double t2 = ours(2, &found2);
+    Stages s1, s2;
+    const double t1 = ours(1, &found1, &s1);
+    const double t2 = ours(2, &found2, &s2);
 
     // LINE-2D on one thread.
     cv::setNumThreads(1);
@@ -175,6 +186,10 @@ int main(int argc, char** argv) {
                 1000 * t_lm, found_lm / n);
     std::printf("match-online search + refinement, 1 thread: %.1f ms per frame, recall %.3f (%.1fx LINE-2D's speed)\n", 1000 * t1, found1 / n, t_lm / t1);
     std::printf("match-online search + refinement, 2 threads: %.1f ms per frame, recall %.3f (%.2fx one thread)\n", 1000 * t2, found2 / n, t1 / t2);
+    for (const auto& [threads, s] : {std::pair{1, s1}, std::pair{2, s2}}) {
+      std::printf("  stages on %d thread%s, ms per frame: pyramid %.1f, search %.1f, refinement %.1f\n", threads, threads > 1 ? "s" : "",
+                  1000 * s.pyramid / n, 1000 * s.search / n, 1000 * s.refine / n);
+    }
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_match: %s\n", e.what());

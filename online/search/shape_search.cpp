@@ -100,7 +100,7 @@ double ScoreAt(const std::vector<SearchModels::Feature>& features, const Gradien
   // turned towards (x, y) and rolled by r: features move by that rotation's homography, which
   // keeps the perspective of off-centre objects right.
   const Eigen::Matrix3d R = PlacementRotation(k, x, y, r);
-  const int w = level.angle.cols, h = level.angle.rows;
+  const int w = level.direction.cols, h = level.direction.rows;
   const double n = double(features.size());
   if (n == 0) return 0;
   double sum = 0;

@@ -21,13 +21,14 @@ double EdgeColumn(const GradientLevel& g, double x, int y, double angle, int rea
   const int x0 = int(std::lround(x));
   if (y < 0 || y >= g.magnitude.rows) return std::nan("");
   const float* mag = g.magnitude.ptr<float>(y);
-  const float* ang = g.angle.ptr<float>(y);
+  const float* dir = g.direction.ptr<float>(y);
+  const double ca = std::cos(angle), sa = std::sin(angle);
   const uchar* bins = g.bins.ptr<uchar>(y);
   int best = -1;
   float best_mag = 0;
   for (int c = x0 - reach; c <= x0 + reach; ++c) {
     if (c < 1 || c + 1 >= g.magnitude.cols || !bins[c]) continue;
-    if (std::abs(std::cos(angle - ang[c])) < 0.9) continue;
+    if (std::abs(ca * dir[2 * c] + sa * dir[2 * c + 1]) < 0.9) continue;
     if (mag[c] > best_mag && mag[c] >= mag[c - 1] && mag[c] >= mag[c + 1]) {
       best_mag = mag[c];
       best = c;
@@ -72,8 +73,9 @@ DisparityEstimate EdgeDisparity(const Projected& p, const StereoFrame& f, double
     double sum = 0;
     for (std::size_t i = 0; i < p.uv.size(); ++i) {
       const int x = int(std::lround(p.uv[i].x() - d * p.z_mean / p.z[i])), y = int(std::lround(p.uv[i].y()));
-      if (x < 0 || y < 0 || x >= right.angle.cols || y >= right.angle.rows || !right.bins.at<uchar>(y, x)) continue;
-      sum += std::abs(std::cos(p.angle[i] - right.angle.at<float>(y, x)));
+      if (x < 0 || y < 0 || x >= right.direction.cols || y >= right.direction.rows || !right.bins.at<uchar>(y, x)) continue;
+      const cv::Vec2f g = right.direction.at<cv::Vec2f>(y, x);
+      sum += std::abs(std::cos(p.angle[i]) * g[0] + std::sin(p.angle[i]) * g[1]);
     }
     return sum / double(p.uv.size());
   };

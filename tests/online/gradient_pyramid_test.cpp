@@ -34,7 +34,8 @@ TEST(GradientPyramid, DirectionIgnoresPolarity) {
       // The strongest pixel lies on the edge; its direction is the edge normal, mod pi.
       cv::Point at;
       cv::minMaxLoc(levels[0].magnitude, nullptr, nullptr, nullptr, &at);
-      const float a = levels[0].angle.at<float>(at);
+      const cv::Vec2f d = levels[0].direction.at<cv::Vec2f>(at);
+      const double a = std::atan2(double(d[1]), double(d[0]));
       const double diff = std::abs(std::remainder(a - angle, M_PI));
       EXPECT_LT(diff, 0.12) << "k=" << k << " flip=" << flip;
       EXPECT_EQ(levels[0].bins.at<uchar>(at), 1u << k) << "k=" << k << " flip=" << flip;
@@ -74,24 +75,28 @@ TEST(GradientPyramid, BadInput) {
 namespace protofind {
 namespace {
 
-TEST(GradientPyramid, DirectionsMatchTheExactAngleEverywhere) {
-  // A disc: every gradient direction occurs on its rim.
+TEST(GradientPyramid, DirectionsAndBinsMatchTheExactGradientEverywhere) {
+  // A disc: every gradient direction occurs on its rim. The exact gradient: OpenCV's float
+  // Sobel of the same image.
   cv::Mat img(96, 96, CV_8U, cv::Scalar(20));
   cv::circle(img, {48, 48}, 30, cv::Scalar(220), cv::FILLED, cv::LINE_AA);
   const auto level = BuildGradientPyramid(img, {1, 10.f})[0];
+  cv::Mat gx, gy;
+  cv::Sobel(img, gx, CV_64F, 1, 0, 3);
+  cv::Sobel(img, gy, CV_64F, 0, 1, 3);
   int checked = 0;
   for (int y = 0; y < img.rows; ++y)
     for (int x = 0; x < img.cols; ++x) {
-      if (!level.bins.at<uchar>(y, x)) continue;
+      const double ex = gx.at<double>(y, x), ey = gy.at<double>(y, x), len = std::hypot(ex, ey);
+      EXPECT_NEAR(level.magnitude.at<float>(y, x), len / 8, 1e-3);
+      if (len / 8 < 10.0) {
+        EXPECT_EQ(level.bins.at<uchar>(y, x), 0) << x << "," << y;
+        continue;
+      }
       const auto d = level.direction.at<cv::Vec2f>(y, x);
-      double exact = std::atan2(double(d[1]), double(d[0]));
-      if (exact < 0) exact += M_PI;
-      if (exact >= M_PI) exact -= M_PI;
-      const double got = level.angle.at<float>(y, x);
-      const double diff = std::min(std::abs(got - exact), M_PI - std::abs(got - exact));
-      EXPECT_LT(diff, 1e-4) << x << "," << y;
-      EXPECT_NEAR(std::hypot(d[0], d[1]), 1.0, 1e-5);
-      EXPECT_NE(level.bins.at<uchar>(y, x) & (1 << OrientationBin(exact)), 0) << x << "," << y;
+      EXPECT_NEAR(d[0], ex / len, 1e-6);
+      EXPECT_NEAR(d[1], ey / len, 1e-6);
+      EXPECT_EQ(level.bins.at<uchar>(y, x), 1 << OrientationBin(std::atan2(ey, ex))) << x << "," << y;
       checked++;
     }
   EXPECT_GT(checked, 300);
