@@ -1,14 +1,15 @@
 // bench_match: match-online's search against OpenCV's LINE-2D (cv::linemod, opencv_contrib) on
 // the same frames, with LINE-2D templates made from the same views.
 //
-//   bench_match PACK.h5 BOP_SCENES_DIR [--frames N]
+//   bench_match PACK.h5 BOP_SCENES_DIR [--frames N] [--repeat N]
 //
 // The pack's finest level must be level 0 (full resolution) with roll 0 (LINE-2D has no in-plane
 // rotation search); each of its views becomes one LINE-2D template of the default detector
 // (getDefaultLINE: gradient modality, pyramid T = {5, 8}) through addSyntheticTemplate, with 63
 // of the view's features (LINE-2D's own default count) on each of its two pyramid levels. A frame
 // counts as found when the best detection's object centre lies within 10 px of the truth. Prints
-// per-frame times of both on one thread, ours on two threads, and both recalls.
+// per-frame times of both on one thread, ours on two threads (each the fastest of --repeat passes),
+// both recalls and our time per stage.
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/rgbd/linemod.hpp>
 #include <tbb/global_control.h>
@@ -91,13 +92,14 @@ int main(int argc, char** argv) {
   mallopt(M_MMAP_THRESHOLD, 512 << 20);  // as match-online: freed frame buffers stay in the process
   mallopt(M_TRIM_THRESHOLD, 1024 << 20);
   if (argc < 3) {
-    std::fprintf(stderr, "usage: bench_match PACK.h5 BOP_SCENES_DIR [--frames N]\n");
+    std::fprintf(stderr, "usage: bench_match PACK.h5 BOP_SCENES_DIR [--frames N] [--repeat N (3; the fastest pass counts)]\n");
     return 2;
   }
   try {
-    int max_frames = 1 << 30;
+    int max_frames = 1 << 30, repeat = 3;
     for (int i = 3; i + 1 < argc; ++i) {
       if (std::string(argv[i]) == "--frames") max_frames = std::stoi(argv[i + 1]);
+      if (std::string(argv[i]) == "--repeat") repeat = std::max(1, std::stoi(argv[i + 1]));
     }
     const SearchModels models(ReadViewPack(argv[1]), argv[1]);
     if (models.models.empty() || models.models[0].levels.front().level != 0) throw InputError(std::string(argv[1]) + ": the finest level must be 0");
@@ -159,10 +161,22 @@ int main(int argc, char** argv) {
       }
       return Seconds(start) / double(frames.size());
     };
+    // Each timing is the fastest of `repeat` passes over the frames (shared machines are noisy).
+    auto fastest = [&](auto&& pass) {
+      double best = 1e30;
+      for (int i = 0; i < repeat; ++i) best = std::min(best, pass());
+      return best;
+    };
     int found1 = 0, found2 = 0;
     Stages s1, s2;
-    const double t1 = ours(1, &found1, &s1);
-    const double t2 = ours(2, &found2, &s2);
+    const double t1 = fastest([&] {
+      s1 = {};
+      return ours(1, &found1, &s1);
+    });
+    const double t2 = fastest([&] {
+      s2 = {};
+      return ours(2, &found2, &s2);
+    });
 
     // LINE-2D on one thread.
     cv::setNumThreads(1);
@@ -171,16 +185,19 @@ int main(int argc, char** argv) {
     auto detector = MakeLineModDetector(models, &offsets);
     const double build_s = Seconds(build_start);
     int found_lm = 0;
-    const auto lm_start = std::chrono::steady_clock::now();
-    for (const auto& f : frames) {
-      std::vector<cv::linemod::Match> matches;
-      detector->match({f.image}, 80.f, matches, {"object"});
-      if (matches.empty()) continue;
-      const auto& m = matches.front();  // the most similar
-      const Eigen::Vector2d at(m.x + offsets[std::size_t(m.template_id)].x, m.y + offsets[std::size_t(m.template_id)].y);
-      if ((at - truth_px(f)).norm() <= 10) found_lm++;
-    }
-    const double t_lm = Seconds(lm_start) / double(frames.size());
+    const double t_lm = fastest([&] {
+      found_lm = 0;
+      const auto lm_start = std::chrono::steady_clock::now();
+      for (const auto& f : frames) {
+        std::vector<cv::linemod::Match> matches;
+        detector->match({f.image}, 80.f, matches, {"object"});
+        if (matches.empty()) continue;
+        const auto& m = matches.front();  // the most similar
+        const Eigen::Vector2d at(m.x + offsets[std::size_t(m.template_id)].x, m.y + offsets[std::size_t(m.template_id)].y);
+        if ((at - truth_px(f)).norm() <= 10) found_lm++;
+      }
+      return Seconds(lm_start) / double(frames.size());
+    });
     const double n = double(frames.size());
     std::printf("LINE-2D (cv::linemod, %d templates, made in %.2f s), 1 thread: %.1f ms per frame, recall %.3f\n", detector->numTemplates(), build_s,
                 1000 * t_lm, found_lm / n);

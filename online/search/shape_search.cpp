@@ -58,6 +58,7 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
           for (int c = 0; c < 4; ++c) t(r, c) = pl.camera_from_object[16 * v + std::size_t(4 * r + c)];
         view.camera_from_object.matrix() = t;
         view.distance_m = pl.view_params[3 * v + 2];
+        view.direction = view.camera_from_object.inverse().translation().normalized().cast<float>();
         for (std::uint64_t i = pl.feature_offsets[v]; i < pl.feature_offsets[v + 1]; ++i) {
           const float* f = &pl.features[6 * i];
           Feature feature{float(f[0] - k.cx), float(f[1] - k.cy), f[2], std::cos(f[2]), std::sin(f[2]), Eigen::Vector3f(f[3], f[4], f[5])};
@@ -82,7 +83,10 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
     // Children: the finer level's views that name a view as their parent.
     for (std::size_t li = 0; li + 1 < m.levels.size(); ++li) {
       const auto& parents = pm.levels[li].parent;
-      for (std::size_t v = 0; v < parents.size(); ++v) m.levels[li + 1].views[std::size_t(parents[v])].children.push_back(int(v));
+      for (std::size_t v = 0; v < parents.size(); ++v) {
+        m.levels[li + 1].views[std::size_t(parents[v])].children.push_back(int(v));
+        m.levels[li].views[v].parent = parents[v];
+      }
     }
     models.push_back(std::move(m));
   }
@@ -135,34 +139,52 @@ double ScoreAt(const std::vector<SearchModels::Feature>& features, const Gradien
 namespace {
 
 // Response maps of the top level (LINE-2D): orientations spread over a 3x3 neighbourhood, then
-// per model orientation bin the best |cos| (x100) any spread orientation gives, padded by
-// `margin` zeros on every side.
+// per model orientation bin the best |cos| (x kResponseScale) any spread orientation gives,
+// padded by `margin` zeros on every side (even, so that the phases below line up). Each map is
+// kept as its four phases (even/odd rows x even/odd columns, "linearised" as in LINE-2D), so
+// that a scan over every second position reads contiguous memory.
 struct ResponseMaps {
-  int margin = 0, width = 0, height = 0, stride = 0;
-  std::vector<cv::Mat> maps;  // 8 of CV_8U (height + 2 margin) x (width + 2 margin)
+  int margin = 0, width = 0, height = 0;  // of the level
+  int phase_cols = 0, phase_rows = 0;     // of one phase image
+  std::vector<uchar> phases;              // [orientation][row phase][column phase][phase_rows][phase_cols]
+  const uchar* Phase(int orientation, int row_phase, int col_phase) const {
+    return phases.data() + std::size_t(((orientation * 2 + row_phase) * 2 + col_phase)) * std::size_t(phase_rows * phase_cols);
+  }
+  // The response of orientation bin `o` at level pixel (x, y) (may lie in the margin).
+  int At(int o, int x, int y) const {
+    const int u = x + margin, v = y + margin;
+    return Phase(o, v & 1, u & 1)[std::size_t((v >> 1) * phase_cols + (u >> 1))];
+  }
 };
 
 ResponseMaps MakeResponseMaps(const GradientLevel& level, int margin) {
   ResponseMaps r;
-  r.margin = margin;
+  r.margin = margin + (margin & 1);
   r.width = level.bins.cols;
   r.height = level.bins.rows;
-  cv::Mat spread = cv::Mat::zeros(level.bins.size(), CV_8U);
-  for (int y = 0; y < r.height; ++y) {
-    for (int x = 0; x < r.width; ++x) {
-      uchar b = 0;
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          const int u = x + dx, v = y + dy;
-          if (u >= 0 && v >= 0 && u < r.width && v < r.height) b |= level.bins.at<uchar>(v, u);
-        }
-      spread.at<uchar>(y, x) = b;
-    }
+  const int w = r.width, h = r.height;
+  // Spread: OR over the 3x3 neighbourhood, rows then columns.
+  cv::Mat across(h, w, CV_8U), spread(h, w, CV_8U);
+  for (int y = 0; y < h; ++y) {
+    const uchar* s = level.bins.ptr<uchar>(y);
+    uchar* d = across.ptr<uchar>(y);
+    for (int x = 0; x < w; ++x) d[x] = uchar(s[x] | (x > 0 ? s[x - 1] : 0) | (x + 1 < w ? s[x + 1] : 0));
+  }
+  for (int y = 0; y < h; ++y) {
+    const uchar* up = across.ptr<uchar>(std::max(0, y - 1));
+    const uchar* mid = across.ptr<uchar>(y);
+    const uchar* down = across.ptr<uchar>(std::min(h - 1, y + 1));
+    uchar* d = spread.ptr<uchar>(y);
+    for (int x = 0; x < w; ++x) d[x] = uchar(up[x] | mid[x] | down[x]);
   }
   // |cos| of 0, 22.5, 45, 67.5, 90 degrees, x kResponseScale: small enough that 16-bit sums
   // hold thousands of features.
   static const uchar kSimilarity[5] = {25, 23, 18, 10, 0};
-  for (int o = 0; o < kOrientationBins; ++o) {
+  const int pw = w + 2 * r.margin, ph = h + 2 * r.margin;
+  r.phase_cols = (pw + 1) / 2;
+  r.phase_rows = (ph + 1) / 2;
+  r.phases.assign(std::size_t(kOrientationBins * 4 * r.phase_rows * r.phase_cols), 0);
+  tbb::parallel_for(0, kOrientationBins, [&](int o) {
     uchar lut[256];
     for (int bits = 0; bits < 256; ++bits) {
       uchar best = 0;
@@ -173,19 +195,34 @@ ResponseMaps MakeResponseMaps(const GradientLevel& level, int margin) {
       }
       lut[bits] = best;
     }
-    cv::Mat m = cv::Mat::zeros(r.height + 2 * margin, r.width + 2 * margin, CV_8U);
-    for (int y = 0; y < r.height; ++y) {
+    for (int y = 0; y < h; ++y) {
       const uchar* s = spread.ptr<uchar>(y);
-      uchar* d = m.ptr<uchar>(y + margin) + margin;
-      for (int x = 0; x < r.width; ++x) d[x] = lut[s[x]];
+      const int v = y + r.margin;
+      for (int cp = 0; cp < 2; ++cp) {
+        uchar* d = const_cast<uchar*>(r.Phase(o, v & 1, cp)) + std::size_t((v >> 1) * r.phase_cols);
+        // Columns u = x + margin with u & 1 == cp, at u >> 1.
+        for (int x = (cp + r.margin) & 1; x < w; x += 2) d[(x + r.margin) >> 1] = lut[s[x]];
+      }
     }
-    r.maps.push_back(m);
-  }
-  r.stride = r.width + 2 * margin;
+  });
   return r;
 }
 
 constexpr double kResponseScale = 25.0;
+constexpr std::size_t kGroup = 10;  // features whose responses (<= 25 each) an 8-bit sum holds
+
+// A view's features on the top level at rotation r: orientation bin and whole-pixel offset.
+struct Placed {
+  int orientation, dx, dy;
+};
+void PlaceOnTop(const SearchModels::View& view, double r, std::vector<Placed>* placed) {
+  const double c = std::cos(r), s = std::sin(r);
+  placed->resize(view.features.size());
+  for (std::size_t i = 0; i < view.features.size(); ++i) {
+    const auto& f = view.features[i];
+    (*placed)[i] = {OrientationBin(Wrap(f.angle + r)), int(std::lround(c * f.dx - s * f.dy)), int(std::lround(s * f.dx + c * f.dy))};
+  }
+}
 
 struct Candidate {
   double score = 0;
@@ -197,16 +234,49 @@ struct Candidate {
 bool ViewAllowed(const SearchModels::View& view, const SearchOptions::PoseNarrowing& o) {
   if (o.distance_max_m > 0 && (view.distance_m < o.distance_min_m || view.distance_m > o.distance_max_m)) return false;
   if (o.max_view_angle_rad > 0) {
-    const Eigen::Vector3d dir = view.camera_from_object.inverse().translation().normalized();
-    if (dir.dot(o.view_direction) < std::cos(o.max_view_angle_rad)) return false;
+    if (view.direction.cast<double>().dot(o.view_direction) < std::cos(o.max_view_angle_rad)) return false;
   }
   return true;
 }
 
-// Tracks a candidate from the top stored level down to the full image.
+// The best placement of `features` near (x0, y0) at rotation r: a hill climb over pixels from
+// the 3x3 around (x0, y0), moving to the best neighbour until the centre is best, at most two
+// pixels away.
+Candidate ClimbPlacement(const std::vector<SearchModels::Feature>& features, const GradientLevel& g, const CameraIntrinsics& k, double x0, double y0,
+                         double r, double scale, const SearchOptions& o) {
+  constexpr int kReach = 2, kSide = 2 * kReach + 3;  // scores memoised on a (2 reach + 3)^2 grid
+  double memo[kSide * kSide];
+  std::fill(std::begin(memo), std::end(memo), -2.0);
+  auto score = [&](int dx, int dy) {
+    double& m = memo[(dy + kReach + 1) * kSide + dx + kReach + 1];
+    if (m < -1) m = ScoreAt(features, g, k, x0 + dx, y0 + dy, r, scale, o.min_score * 0.9, o.greediness);
+    return m;
+  };
+  int cx = 0, cy = 0;
+  for (;;) {
+    int bx = cx, by = cy;
+    double best = score(cx, cy);
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        if (!dx && !dy) continue;
+        const double v = score(cx + dx, cy + dy);
+        if (v > best) {
+          best = v;
+          bx = cx + dx;
+          by = cy + dy;
+        }
+      }
+    if ((bx == cx && by == cy) || std::abs(bx) > kReach || std::abs(by) > kReach) return {best, 0, x0 + bx, y0 + by, r};
+    cx = bx;
+    cy = by;
+  }
+}
+
+// Tracks a candidate from the top stored level down to the finest stored level; rotations stay
+// inside [roll_lo, roll_hi].
 Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, const std::vector<GradientLevel>& pyramid, Candidate c,
-                const SearchOptions& o, const std::vector<std::vector<char>>* allowed, int top_index) {
-  const int finest = m.levels.front().level;
+                const SearchOptions& o, const std::vector<std::vector<char>>* allowed, int top_index, double roll_lo, double roll_hi) {
+  auto inside = [&](double r) { return r >= roll_lo - 1e-9 && r <= roll_hi + 1e-9; };
   // Down the stored levels, through the view hierarchy.
   for (int li = top_index - 1; li >= 0; --li) {
     const auto& level = m.levels[std::size_t(li)];
@@ -216,27 +286,81 @@ Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, co
     const double x0 = std::round(2 * c.x + 0.5), y0 = std::round(2 * c.y + 0.5);
     Candidate best = c;
     best.score = -1;
-    std::vector<int> views = parent.children;
-    for (int v : views) {
+    for (int v : parent.children) {
       if (allowed && !(*allowed)[std::size_t(li)][std::size_t(v)]) continue;
       const auto& view = level.views[std::size_t(v)];
       const double step = 1.0 / std::max(2.0f, view.radius_px);
       for (int t = -1; t <= 1; ++t) {
-        const double r = c.r + t * step;
-        for (int dy = -2; dy <= 2; ++dy)
-          for (int dx = -2; dx <= 2; ++dx) {
-            const double s = ScoreAt(view.sparse, g, k, x0 + dx, y0 + dy, r, 1.0, o.min_score * 0.9, o.greediness);
-            if (s > best.score) best = {s, v, x0 + dx, y0 + dy, r};
-          }
+        if (t && !inside(c.r + t * step)) continue;
+        Candidate p = ClimbPlacement(view.sparse, g, k, x0, y0, c.r + t * step, 1.0, o);
+        p.view = v;
+        if (p.score > best.score) best = p;
       }
     }
     if (best.score < 0) return {-1, 0, 0, 0, 0};  // a view with no children: the hierarchy ends
     // The placement found with the subset, scored with all of the view's features.
     best.score = ScoreAt(level.views[std::size_t(best.view)].features, g, k, best.x, best.y, best.r, 1.0, 0.0, 0.0);
+    // As in HALCON, min_score holds on every level (with a margin: coarse levels score a little
+    // differently); a candidate under it goes no further.
+    if (best.score < 0.9 * o.min_score) return {-1, 0, 0, 0, 0};
     c = best;
   }
-  // Below the finest stored level: that view's features, scaled up, place the match more
-  // finely; its score stays the one of the finest stored level, where the features belong.
+  return c;
+}
+
+// The views of the finest stored level nearest to `view`: the kRelatives with the smallest
+// angle between viewing directions among those within 10% of its distance.
+constexpr std::size_t kRelatives = 12;
+std::vector<int> Relatives(const SearchModels::Model& m, int view) {
+  const auto& views = m.levels.front().views;
+  const auto& me = views[std::size_t(view)];
+  std::vector<std::pair<float, int>> near;
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    if (int(v) == view || std::abs(views[v].distance_m - me.distance_m) > 0.1 * me.distance_m) continue;
+    near.push_back({-views[v].direction.dot(me.direction), int(v)});
+  }
+  const std::size_t keep = std::min(kRelatives, near.size());
+  std::partial_sort(near.begin(), near.begin() + long(keep), near.end());
+  std::vector<int> out;
+  for (std::size_t i = 0; i < keep; ++i) out.push_back(near[i].second);
+  return out;
+}
+
+// A match on the finest stored level against the views related to its own: each placed near it
+// by a hill climb and scored with all its features; the best one (the match itself unless
+// another scores higher). Neighbouring views often score alike on the coarser levels, and the
+// one tracked down is not always the one that fits best.
+Candidate BestRelative(const SearchModels::Model& m, const CameraIntrinsics& camera, const std::vector<GradientLevel>& pyramid, const Candidate& c,
+                       const SearchOptions& o, const std::vector<char>* allowed, double roll_lo, double roll_hi) {
+  const auto& level = m.levels.front();
+  const GradientLevel& g = pyramid[std::size_t(level.level)];
+  const CameraIntrinsics k = camera.AtLevel(level.level);
+  Candidate best = c;
+  std::vector<int> views = Relatives(m, c.view);
+  views.insert(views.begin(), c.view);
+  for (int v : views) {
+    if (allowed && !(*allowed)[std::size_t(v)]) continue;
+    const auto& view = level.views[std::size_t(v)];
+    const double step = 1.0 / std::max(2.0f, view.radius_px);
+    for (int t = -1; t <= 1; ++t) {
+      const double r = c.r + t * step;
+      if (r < roll_lo - 1e-9 || r > roll_hi + 1e-9) continue;
+      Candidate p = ClimbPlacement(view.sparse, g, k, c.x, c.y, r, 1.0, o);
+      p.view = v;
+      p.score = ScoreAt(view.features, g, k, p.x, p.y, p.r, 1.0, 0.0, 0.0);
+      if (p.score > best.score) best = p;
+    }
+  }
+  return best;
+}
+
+// Below the finest stored level: the view's features, scaled up, place the match more finely
+// on each finer pyramid level; its score stays the one of the finest stored level, where the
+// features belong.
+Candidate PlaceBelowFinest(const SearchModels::Model& m, const CameraIntrinsics& camera, const std::vector<GradientLevel>& pyramid, Candidate c,
+                           const SearchOptions& o, double roll_lo, double roll_hi) {
+  const int finest = m.levels.front().level;
+  auto inside = [&](double r) { return r >= roll_lo - 1e-9 && r <= roll_hi + 1e-9; };
   const double stored_score = c.score;
   const auto& view = m.levels.front().views[std::size_t(c.view)];
   for (int l = finest - 1; l >= 0; --l) {
@@ -247,12 +371,12 @@ Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, co
     const double step = 1.0 / std::max(2.0, view.radius_px * scale);
     Candidate best = c;
     best.score = -1;
-    for (int t = -1; t <= 1; ++t)
-      for (int dy = -2; dy <= 2; ++dy)
-        for (int dx = -2; dx <= 2; ++dx) {
-          const double s = ScoreAt(view.sparse, g, k, x0 + dx, y0 + dy, c.r + t * step, scale, o.min_score * 0.9, o.greediness);
-          if (s > best.score) best = {s, c.view, x0 + dx, y0 + dy, c.r + t * step};
-        }
+    for (int t = -1; t <= 1; ++t) {
+      if (t && !inside(c.r + t * step)) continue;
+      Candidate p = ClimbPlacement(view.sparse, g, k, x0, y0, c.r + t * step, scale, o);
+      p.view = c.view;
+      if (p.score > best.score) best = p;
+    }
     c = best;
   }
   c.score = stored_score;
@@ -321,43 +445,65 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
         }
       }
     }
+    // The scan runs over every second position in x and y (the 3x3 spread of the response
+    // maps covers the pixel in between); the candidates kept are then placed on the best of
+    // their 3x3 pixels.
+    const int cw = (w + 1) / 2, ch = (h + 1) / 2;
+    const int cx_lo = (x_lo + 1) / 2, cx_hi = (x_hi + 1) / 2, cy_lo = (y_lo + 1) / 2, cy_hi = (y_hi + 1) / 2;
     tbb::parallel_for(std::size_t(0), top.views.size(), [&](std::size_t vi) {
       const auto& view = top.views[vi];
       const std::size_t n = view.features.size();
       if (n == 0 || n > 2600) return;  // 16-bit sums; no view of a pyramid's top has that many
       if (narrow_views && !allowed[std::size_t(top_index)][vi]) return;
-      std::vector<std::uint16_t> score(std::size_t(w * h));
+      std::vector<std::uint16_t> score(std::size_t(cw * ch));
+      std::vector<uchar> group(std::size_t(cw * ch));
       const double step = 1.0 / std::max(2.0f, view.radius_px);
       const int steps = std::max(1, int(std::ceil((roll_hi - roll_lo) / step - 1e-9)) + 1);
       const int threshold = int(std::ceil(0.85 * o.min_score * kResponseScale * double(n)));
+      std::vector<Placed> placed(n);
       std::vector<Candidate> found;
       for (int k = 0; k < steps; ++k) {
         const double r = steps == 1 ? 0.5 * (roll_lo + roll_hi) : roll_lo + (roll_hi - roll_lo) * k / (steps - 1);
-        const double c = std::cos(r), s = std::sin(r);
         std::fill(score.begin(), score.end(), 0);
-        for (const auto& f : view.features) {
-          const int dx = int(std::lround(c * f.dx - s * f.dy)), dy = int(std::lround(s * f.dx + c * f.dy));
-          const cv::Mat& map = maps.maps[std::size_t(OrientationBin(Wrap(f.angle + r)))];
-          for (int y = y_lo; y < y_hi; ++y) {
-            const uchar* __restrict src = map.ptr<uchar>(y + maps.margin + dy) + maps.margin + dx;
-            std::uint16_t* __restrict dst = score.data() + std::size_t(y * w);
-            for (int x = x_lo; x < x_hi; ++x) dst[x] = std::uint16_t(dst[x] + src[x]);
+        PlaceOnTop(view, r, &placed);
+        // Sums of up to kGroup features in 8 bits (twice the lanes per instruction), added to
+        // the 16-bit score after each group.
+        for (std::size_t g0 = 0; g0 < n; g0 += kGroup) {
+          std::fill(group.begin(), group.end(), 0);
+          // Local bounds: 8-bit stores could alias the captured ones, and the loop would not vectorise.
+          const int x0 = cx_lo, x1 = cx_hi, y0 = cy_lo, y1 = cy_hi, stride = maps.phase_cols, row = cw;
+          for (std::size_t i = g0; i < std::min(n, g0 + kGroup); ++i) {
+            const Placed& p = placed[i];
+            // Position 2X + dx + margin of the padded map: phase (dx + margin) & 1, at X + ((dx + margin) >> 1).
+            const int u = p.dx + maps.margin, v = p.dy + maps.margin;
+            const uchar* phase = maps.Phase(p.orientation, v & 1, u & 1);
+            uchar* const acc = group.data();
+            for (int y = y0; y < y1; ++y) {
+              const uchar* __restrict src = phase + std::size_t((y + (v >> 1)) * stride + (u >> 1));
+              uchar* __restrict dst = acc + std::size_t(y * row);
+              for (int x = x0; x < x1; ++x) dst[x] = uchar(dst[x] + src[x]);
+            }
+          }
+          for (int y = cy_lo; y < cy_hi; ++y) {
+            const uchar* __restrict src = group.data() + std::size_t(y * cw);
+            std::uint16_t* __restrict dst = score.data() + std::size_t(y * cw);
+            for (int x = cx_lo; x < cx_hi; ++x) dst[x] = std::uint16_t(dst[x] + src[x]);
           }
         }
-        for (int y = y_lo; y < y_hi; ++y) {
-          for (int x = x_lo; x < x_hi; ++x) {
-            const int v = score[std::size_t(y * w + x)];
+        for (int y = cy_lo; y < cy_hi; ++y) {
+          for (int x = cx_lo; x < cx_hi; ++x) {
+            const int v = score[std::size_t(y * cw + x)];
             if (v < threshold) continue;
             bool peak = true;
             for (int dy = -1; dy <= 1 && peak; ++dy)
               for (int dx = -1; dx <= 1 && peak; ++dx) {
                 const int u = x + dx, q = y + dy;
-                if ((dx || dy) && u >= 0 && q >= 0 && u < w && q < h) {
-                  const int other = score[std::size_t(q * w + u)];
+                if ((dx || dy) && u >= 0 && q >= 0 && u < cw && q < ch) {
+                  const int other = score[std::size_t(q * cw + u)];
                   peak = other < v || (other == v && (q > y || (q == y && u > x)));
                 }
               }
-            if (peak) found.push_back({v / (kResponseScale * double(n)), int(vi), double(x), double(y), r});
+            if (peak) found.push_back({v / (kResponseScale * double(n)), int(vi), double(2 * x), double(2 * y), r});
           }
         }
       }
@@ -367,23 +513,81 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     for (const auto& f : per_view) all.insert(all.end(), f.begin(), f.end());
     std::stable_sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
     // A few per place: the top level cannot tell views that differ in small parts (a handle)
-    // apart, so up to kPerPlace candidates near each other (a quarter of the view's size) go
+    // apart, so up to `per_place` candidates near each other (a quarter of the view's size) go
     // down the pyramid, where the finer levels decide.
-    const int kPerPlace = o.per_place;
-    std::vector<Candidate> kept;
-    for (const auto& c : all) {
-      int near = 0;
-      for (const auto& k : kept) {
-        const double r = 0.25 * std::max(4.0f, top.views[std::size_t(k.view)].radius_px);
-        near += std::hypot(c.x - k.x, c.y - k.y) < r;
+    auto select = [&](const std::vector<Candidate>& sorted, int per_place, int count) {
+      std::vector<Candidate> kept;
+      for (const auto& c : sorted) {
+        int near = 0;
+        for (const auto& k : kept) {
+          const double r = 0.25 * std::max(4.0f, top.views[std::size_t(k.view)].radius_px);
+          near += std::hypot(c.x - k.x, c.y - k.y) < r;
+        }
+        if (near >= per_place) continue;
+        kept.push_back(c);
+        if (int(kept.size()) >= count) break;
       }
-      if (near >= kPerPlace) continue;
-      kept.push_back(c);
-      if (int(kept.size()) >= o.candidates) break;
-    }
+      return kept;
+    };
+    // Four times as many as will be tracked, chosen on the samples' scores, each placed on the
+    // best full-resolution pixel of the 3x3 around it (inside the region); then the ones tracked,
+    // chosen on those scores.
+    std::vector<Candidate> kept = select(all, 4 * o.per_place, 4 * o.candidates);
+    tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) {
+      Candidate& c = kept[i];
+      const auto& view = top.views[std::size_t(c.view)];
+      std::vector<Placed> placed;
+      PlaceOnTop(view, c.r, &placed);
+      const int x0 = int(c.x), y0 = int(c.y);
+      int best = -1;
+      for (int ey = -1; ey <= 1; ++ey)
+        for (int ex = -1; ex <= 1; ++ex) {
+          const int fx = x0 + ex, fy = y0 + ey;
+          if (fx < x_lo || fy < y_lo || fx >= x_hi || fy >= y_hi) continue;
+          int sum = 0;
+          for (const auto& p : placed) sum += maps.At(p.orientation, fx + p.dx, fy + p.dy);
+          if (sum > best) {
+            best = sum;
+            c.x = fx;
+            c.y = fy;
+          }
+        }
+      c.score = best / (kResponseScale * double(placed.size()));
+    });
+    std::stable_sort(kept.begin(), kept.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
+    kept = select(kept, o.per_place, o.candidates);
     std::vector<Candidate> tracked(kept.size());
     tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) {
-      tracked[i] = Track(m, models.camera, pyramid, kept[i], o, narrow_views ? &allowed : nullptr, top_index);
+      tracked[i] = Track(m, models.camera, pyramid, kept[i], o, narrow_views ? &allowed : nullptr, top_index, roll_lo, roll_hi);
+    });
+    // The strongest few places (as many as matches are asked for, at least 4): the best of the
+    // matched view's relatives.
+    std::vector<std::size_t> order(tracked.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return tracked[a].score > tracked[b].score; });
+    std::vector<std::size_t> strongest;
+    const std::size_t polish = std::size_t(std::max(4, o.num_matches));
+    for (std::size_t i : order) {
+      if (tracked[i].score < o.min_score || strongest.size() >= polish) break;
+      bool near = false;
+      for (std::size_t j : strongest) {
+        const double r = 0.25 * std::max(4.0f, m.levels.front().views[std::size_t(tracked[j].view)].radius_px);
+        near = near || std::hypot(tracked[i].x - tracked[j].x, tracked[i].y - tracked[j].y) < r;
+      }
+      if (!near) strongest.push_back(i);
+    }
+    tbb::parallel_for(std::size_t(0), strongest.size(), [&](std::size_t i) {
+      Candidate& c = tracked[strongest[i]];
+      // A climb through view space: to the best relative until the view stays (a few steps).
+      for (int step = 0; step < 4; ++step) {
+        const Candidate next = BestRelative(m, models.camera, pyramid, c, o, narrow_views ? &allowed[0] : nullptr, roll_lo, roll_hi);
+        const bool moved = next.view != c.view;
+        c = next;
+        if (!moved) break;
+      }
+    });
+    tbb::parallel_for(std::size_t(0), tracked.size(), [&](std::size_t i) {
+      if (tracked[i].score >= o.min_score) tracked[i] = PlaceBelowFinest(m, models.camera, pyramid, tracked[i], o, roll_lo, roll_hi);
     });
     std::vector<Match> matches;
     const CameraIntrinsics& k = models.camera;

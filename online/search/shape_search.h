@@ -66,9 +66,11 @@ class SearchModels {
   struct View {
     Eigen::Isometry3d camera_from_object;  // looking at the object centre, roll 0
     double distance_m = 0;
+    Eigen::Vector3f direction = Eigen::Vector3f::UnitZ();  // object -> camera, object frame
     std::vector<Feature> features;
     std::vector<Feature> sparse;  // an even subset of at most 96, for the position search
     std::vector<int> children;  // on the next finer stored level
+    int parent = -1;            // on the next coarser stored level
     float radius_px = 0;        // largest feature offset
   };
   struct Level {

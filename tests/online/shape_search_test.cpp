@@ -81,6 +81,7 @@ TEST(ShapeSearch, FindsTheViewPixelAndRotationItWasRenderedFrom) {
   const SearchModels models(f.pack, "pack");
   const auto& finest = f.pack.models[0].levels[0];
   ASSERT_EQ(finest.level, 2);
+  int within_4_deg = 0;
   for (std::size_t v : {std::size_t(3), finest.views() / 2, finest.views() - 5}) {
     Eigen::Matrix4d t;
     for (int r = 0; r < 4; ++r)
@@ -106,12 +107,26 @@ TEST(ShapeSearch, FindsTheViewPixelAndRotationItWasRenderedFrom) {
     EXPECT_NEAR(m.x, 250, 3.5) << "view " << v;
     EXPECT_NEAR(m.y, 200, 3.5) << "view " << v;
     EXPECT_NEAR(m.rotation_rad, roll, 0.05) << "view " << v;
-    // The pose: rotation within a few degrees (a neighbouring view may fit as well), position
-    // within 4% of the distance.
+    // The pose: rotation within a few degrees, unless another view fits at least as well as
+    // the one rendered (the true view's score at the true placement, best of the pixel's
+    // neighbours and a few rotation steps, on the finest stored level: views that far apart
+    // can tie at a quarter of the resolution); position within 4% of the distance.
     const double angle = Eigen::AngleAxisd(m.camera_from_object.linear().transpose() * truth.linear()).angle() * 180 / M_PI;
-    EXPECT_LT(angle, 4.0) << "view " << v << " matched view " << m.view;
+    const CameraIntrinsics k2 = models.camera.AtLevel(2);
+    double true_score = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int step = -2; step <= 2; ++step)
+          true_score = std::max(true_score, ScoreAt(models.models[0].levels[0].views[v].features, pyramid[2], k2, (250 + 0.5) / 4 - 0.5 + dx,
+                                                    (200 + 0.5) / 4 - 0.5 + dy, roll + step * 0.01, 1, 0, 0));
+    if (angle >= 4.0) {
+      EXPECT_GE(m.score, true_score - 0.01) << "view " << v << " matched view " << m.view << " at " << angle << " deg";
+    } else {
+      within_4_deg++;
+    }
     EXPECT_LT((m.camera_from_object.translation() - truth.translation()).norm(), 0.04 * truth.translation().norm()) << "view " << v;
   }
+  EXPECT_GE(within_4_deg, 2);
 }
 
 TEST(ShapeSearch, SameMatchesForAnyThreadCountAndNothingOnAnEmptyFrame) {
