@@ -72,3 +72,7 @@ rm -rf "$out/match_pack.h5" "$out/match_pack.h5.parts" "$out/match_scenes"
 echo
 echo "== stereo scale and distance at 0.8-1.6 m (bars: median errors <= 1%)"
 "$root/scripts/stereo_bench.sh" "$out/stereo" 30 0.06
+
+echo
+echo "== detection recall at 0.5-0.9 m, unoccluded and up to 25% hidden (bars: >= 95% and >= 85% at MSPD <= 10 px, <= 1 FP per 100 frames)"
+"$root/scripts/recall_bench.sh" "$out/recall" 30

@@ -58,7 +58,8 @@ double Quantile(std::vector<double> v, double q) {
 
 struct Tally {
   std::vector<double> target_mssd, target_mspd, target_addx;  // per target: matched error or inf, in units of the thresholds below
-  std::vector<double> det_addx;                                // per counted detection
+  std::vector<double> target_visible;                          // per target: visib_fract
+  std::vector<double> det_addx, det_mspd;                      // per counted detection
   std::vector<double> add, adds, rot, trans, scale;            // matched targets
   std::vector<double> distance;                                // matched targets: |distance / true distance - 1|
   double fp = 0;
@@ -81,6 +82,18 @@ nlohmann::json Summarise(const Tally& t, std::size_t images) {
     for (double x : v) s += x;
     return v.empty() ? std::nan("") : s / double(v.size());
   };
+  // Recall at MSPD <= 10 px (at 640 px width) over the targets seen at least `lo` and less than `hi`.
+  auto recall_mspd = [&](double lo, double hi) -> nlohmann::json {
+    double n = 0, found = 0;
+    for (std::size_t i = 0; i < t.target_mspd.size(); ++i) {
+      if (t.target_visible[i] < lo || t.target_visible[i] >= hi) continue;
+      n++;
+      found += t.target_mspd[i] <= 10.0;
+    }
+    return n > 0 ? nlohmann::json(found / n) : nlohmann::json(nullptr);
+  };
+  double fp_mspd = 0;
+  for (double e : t.det_mspd) fp_mspd += !(e <= 10.0);
   nlohmann::json j = {{"targets", t.target_mssd.size()},
                       {"detections", t.det_addx.size()},
                       {"ar_mssd", ar_mssd},
@@ -94,7 +107,12 @@ nlohmann::json Summarise(const Tally& t, std::size_t images) {
                       {"rotation_deg_p90", Quantile(t.rot, 0.9)},
                       {"translation_mm_median", Quantile(t.trans, 0.5)},
                       {"translation_mm_p90", Quantile(t.trans, 0.9)},
-                      {"false_positives_per_frame", images ? t.fp / double(images) : 0.0}};
+                      {"false_positives_per_frame", images ? t.fp / double(images) : 0.0},
+                      {"recall_mspd_10", recall_mspd(0.0, 2.0)},
+                      {"recall_mspd_10_unoccluded", recall_mspd(0.95, 2.0)},
+                      {"recall_mspd_10_occluded_5_25", recall_mspd(0.75, 0.95)},
+                      {"recall_mspd_10_occluded_over_25", recall_mspd(0.0, 0.75)},
+                      {"false_positives_mspd_10_per_100_frames", images ? 100.0 * fp_mspd / double(images) : 0.0}};
   if (!t.scale.empty()) {
     j["scale_error_median"] = Quantile(t.scale, 0.5);
     j["scale_error_p90"] = Quantile(t.scale, 0.9);
@@ -114,7 +132,9 @@ void Append(Tally* into, const Tally& t) {
   cat(into->target_mssd, t.target_mssd);
   cat(into->target_mspd, t.target_mspd);
   cat(into->target_addx, t.target_addx);
+  cat(into->target_visible, t.target_visible);
   cat(into->det_addx, t.det_addx);
+  cat(into->det_mspd, t.det_mspd);
   cat(into->add, t.add);
   cat(into->adds, t.adds);
   cat(into->rot, t.rot);
@@ -269,6 +289,7 @@ nlohmann::json Evaluate(const EvalOptions& o) {
         }
         if (best_i == gts.size()) {  // nothing left to match: a false positive
           t.det_addx.push_back(kInf);
+          t.det_mspd.push_back(kInf);
           t.fp++;
           continue;
         }
@@ -276,6 +297,7 @@ nlohmann::json Evaluate(const EvalOptions& o) {
         if (img.gt[gts[best_i]].visible < o.min_visible) continue;  // not a target: neither counted nor held against
         const double addx = (oi.symmetric ? best_e.adds_mm : best_e.add_mm) / d;
         t.det_addx.push_back(addx);
+        t.det_mspd.push_back(best_e.mspd_px * 640.0 / width);
         if (addx >= 0.1) t.fp++;
         if (det->scale && oi.model_scale > 0) t.scale.push_back(std::abs(*det->scale / oi.model_scale - 1.0));
         const double true_distance = img.gt[gts[best_i]].pose.translation().norm();
@@ -283,6 +305,7 @@ nlohmann::json Evaluate(const EvalOptions& o) {
       }
       for (std::size_t i = 0; i < gts.size(); ++i) {
         if (img.gt[gts[i]].visible < o.min_visible) continue;
+        t.target_visible.push_back(img.gt[gts[i]].visible);
         if (!matched[i]) {
           t.target_mssd.push_back(kInf);
           t.target_mspd.push_back(kInf);
@@ -349,6 +372,9 @@ std::string FormatEvalReport(const nlohmann::json& r) {
   const auto& o = r["overall"];
   if (o.contains("scale_error_median")) os << "scale error: median " << num(o["scale_error_median"], "%.4f") << ", p90 " << num(o["scale_error_p90"], "%.4f") << "\n";
   if (o.contains("distance_error_median")) os << "distance error: median " << num(o["distance_error_median"], "%.4f") << ", p90 " << num(o["distance_error_p90"], "%.4f") << "\n";
+  os << "recall at MSPD <= 10 px: " << num(o["recall_mspd_10"], "%.3f") << " (unoccluded, seen >= 95%: " << num(o["recall_mspd_10_unoccluded"], "%.3f")
+     << "; 5-25% hidden: " << num(o["recall_mspd_10_occluded_5_25"], "%.3f") << "; more hidden: " << num(o["recall_mspd_10_occluded_over_25"], "%.3f")
+     << "), false positives " << num(o["false_positives_mspd_10_per_100_frames"], "%.1f") << " per 100 frames\n";
   os << "time per frame: " << num(o["time_per_frame_s"], "%.3f") << " s\n";
   return os.str();
 }

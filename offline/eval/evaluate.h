@@ -9,7 +9,9 @@
 // AR_MSSD (thresholds 0.05..0.5 of the diameter) and AR_MSPD (5..50 px at 640 px width), as in
 // BOP 2019; recall and precision at ADD(-S) < 10% of the diameter; mean ADD and ADD-S; rotation
 // and translation errors (median, 90th percentile); scale error when detections carry a scale;
-// false positives per frame; mean time per frame.
+// false positives per frame; recall at MSPD <= 10 px (at 640 px width) over all targets, the
+// unoccluded ones (seen >= 95%), those 5-25% hidden and those hidden more, with the detections
+// off by more than that per 100 frames; mean time per frame.
 #include <nlohmann/json.hpp>
 
 #include <filesystem>

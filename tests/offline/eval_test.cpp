@@ -149,6 +149,9 @@ TEST(Eval, ScoresDetectionsAgainstRenderedGroundTruth) {
   EXPECT_NEAR(all["recall_addx_10"].get<double>(), 2.0 / 3.0, 1e-9) << "40 mm is over 10% of a mug's diameter";
   EXPECT_NEAR(all["precision_addx_10"].get<double>(), 2.0 / 4.0, 1e-9);
   EXPECT_NEAR(all["false_positives_per_frame"].get<double>(), 2.0 / 3.0, 1e-9);
+  // 40 mm at these distances is well over 10 px: the same two of three at MSPD <= 10 px.
+  EXPECT_NEAR(all["recall_mspd_10"].get<double>(), 2.0 / 3.0, 1e-9);
+  EXPECT_NEAR(all["false_positives_mspd_10_per_100_frames"].get<double>(), 200.0 / 3.0, 1e-9);
   EXPECT_NEAR(all["rotation_deg_median"].get<double>(), 0.0, 1e-6);
   EXPECT_NEAR(all["time_per_frame_s"].get<double>(), 0.02, 1e-9);
   EXPECT_GT(all["ar_mssd"].get<double>(), 0.66);

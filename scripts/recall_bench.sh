@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# Detection recall of match-online (issue 6's figure): a generated mug and the YCB mug (when
+# ../shared/data is there) at their true size on a table at 0.5-0.9 m among clutter (monocular:
+# the size is given), once unoccluded and once with
+# an occluder hiding up to 25% of the target; judged by eval at MSPD <= 10 px, with the false
+# positives per 100 frames.
+#   scripts/recall_bench.sh [OUT_DIR] [FRAMES]   (defaults: recall-bench-output 30)
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+build=${PROTOFIND_BUILD_DIR:-$root/build}
+out=${1:-$root/recall-bench-output}
+frames=${2:-30}
+"$root/scripts/build.sh" >/dev/null
+pf="$build/offline/protofind"
+mo="$build/online/match-online"
+mkdir -p "$out"
+cat > "$out/range.yaml" <<'YAML'
+longitude_min_deg: -60
+longitude_max_deg: 60
+latitude_min_deg: 20
+latitude_max_deg: 50
+roll_min_deg: -5
+roll_max_deg: 5
+distance_min_m: 0.5
+distance_max_m: 0.9
+camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5, width: 640, height: 480}
+YAML
+"$pf" --log-level warn make-database --out "$out/database" --seed 5 --instances-per-class 4 --outliers-per-kind 0 >/dev/null
+python3 - "$out" <<'PY'
+import json, sys
+out = sys.argv[1]
+truth = json.load(open(out + "/database/truth.json"))["models"]
+for m in json.load(open(out + "/database/catalog.json"))["models"]:
+    if truth[m["uid"]]["class"] == "mug" and truth[m["uid"]]["role"] == "object":
+        entry = dict(m, file="database/" + m["file"])
+        json.dump({"format": "protofind-models", "format_version": 1, "label": "mug", "models": [entry]}, open(out + "/generated.json", "w"))
+        break
+PY
+models=("$out/generated.json")
+ycb="$root/../shared/data/models/ycb/models/025_mug/textured.obj"
+if [[ -f $ycb ]]; then
+  python3 - "$ycb" "$out/ycb_mug.json" <<'PY'
+import json, sys
+json.dump({"format": "protofind-models", "format_version": 1, "label": "mug",
+           "models": [{"uid": "025_mug", "name": "025_mug", "file": sys.argv[1], "units": "m", "up_axis": "+z"}]}, open(sys.argv[2], "w"))
+PY
+  models+=("$out/ycb_mug.json")
+else
+  echo "note: $ycb absent; the generated mug only"
+fi
+for model in "${models[@]}"; do
+  name=$(basename "$model" .json)
+  dir="$out/$name"
+  "$pf" --log-level warn build-views --models "$model" --pose-range "$out/range.yaml" --out "$dir/pack.h5" --max-views-per-level 20000 >/dev/null
+  for occlusion in 0 0.25; do
+    set_dir="$dir/occlusion_$occlusion"
+    "$pf" --log-level warn render-scenes --models "$model" --pose-range "$out/range.yaml" --out "$set_dir" --frames "$frames" --seed 7 \
+      --clutter 3 --occlusion "$occlusion" --scale-range 1 1 >/dev/null
+    "$mo" --log-level warn --packs "$dir/pack.h5" --calib "$set_dir/calibration/camera.yml" --input "$set_dir/test/000001/rgb" \
+      --obj-id 1 > "$set_dir/det.jsonl"
+    echo "== $name: $frames frames at 0.5-0.9 m, occluder hiding up to $occlusion of the target"
+    "$pf" --log-level warn eval --gt "$set_dir" --detections "$set_dir/det.jsonl" | grep -E "^(all|object)|recall at MSPD|time per"
+  done
+done
