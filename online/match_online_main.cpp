@@ -6,6 +6,7 @@
 #include <opencv2/videoio.hpp>
 
 #include <malloc.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <map>
@@ -25,6 +26,7 @@
 #include "formats/detections.h"
 #include "formats/view_pack.h"
 #include "online/search/gradient_pyramid.h"
+#include "online/refine/match_refinement.h"
 #include "online/refine/pose_refinement.h"
 #include "online/search/shape_search.h"
 #include "online/belief/hypotheses.h"
@@ -55,15 +57,6 @@ struct Options {
   bool side_by_side = false;
 };
 
-// The matched view's 3D edge points with their normals' image directions at the match.
-std::vector<EdgePoint> MatchEdgePoints(const SearchModels& models, const Match& m) {
-  const auto& view = models.models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)];
-  std::vector<EdgePoint> points;
-  points.reserve(view.features.size());
-  for (const auto& f : view.features) points.push_back({f.point_m.cast<double>(), double(f.angle) + m.rotation_rad});
-  return points;
-}
-
 // Row-major 3x3, as the JSON lines carry rotations.
 nlohmann::json RowMajor(const Eigen::Matrix3d& r) {
   return {r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2)};
@@ -74,6 +67,8 @@ struct Found {
   std::size_t pack = 0;
   Match m;
   RefinedPose r;
+  std::vector<EdgePoint> points;  // the view's edge points that gave the pose
+  int refined_view = 0;           // their view (the search's, or one nearer to the refined pose)
   StereoScale sc;
   std::optional<RefinedPose> right_mono;
   bool tracked = false;  // found by the narrowed (tracking) search
@@ -271,11 +266,15 @@ int Run(const Options& o) {
         fd.tracked = tracked;
         fd.r.camera_from_object = m.camera_from_object;
         fd.r.score = m.score;
+        fd.points = MatchEdgePoints(*packs[pi], m);
         if (o.refine) {
-          // The matched view's edge points, pulled onto the full-resolution image edges, and
-          // the score recomputed there; a match whose edges do not hold up is dropped.
-          fd.r = RefinePose(MatchEdgePoints(*packs[pi], m), pyramid[0], packs[pi]->camera, m.camera_from_object);
-          if (fd.r.score < o.min_refined_score) continue;
+          // The matched view's edge points pulled onto the full-resolution image edges, and the
+          // score recomputed there; a match whose edges do not hold up is dropped.
+          RefinedMatch rm = RefineMatch(*packs[pi], m, pyramid[0], packs[pi]->camera);
+          if (rm.pose.score < o.min_refined_score) continue;
+          fd.r = rm.pose;
+          fd.points = std::move(rm.points);
+          fd.refined_view = rm.view;
         }
         refined.push_back(std::move(fd));
       }
@@ -291,9 +290,20 @@ int Run(const Options& o) {
         per_model[fd.m.model]++;
         out.push_back(std::move(fd));
       }
+      // The detections kept: refined once more from the views nearest to their poses.
+      if (o.refine) {
+        tbb::parallel_for(std::size_t(0), out.size(), [&](std::size_t i) {
+          Found& fd = out[i];
+          RefinedMatch rm{fd.r, fd.refined_view, std::move(fd.points)};
+          RefineFromNearestViews(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &rm);
+          fd.r = rm.pose;
+          fd.refined_view = rm.view;
+          fd.points = std::move(rm.points);
+        });
+      }
       for (auto& fd : out) {
         if (!stereo) continue;
-        const std::vector<EdgePoint> points = MatchEdgePoints(*packs[pi], fd.m);
+        const std::vector<EdgePoint>& points = fd.points;
         fd.sc = MeasureStereoScale(points, fd.r.camera_from_object, stereo_frame, calib->camera, stereo->baseline_m);
         if (fd.sc.ok) {
           // The monocular pose from the right image: the left one moved by the baseline (at the

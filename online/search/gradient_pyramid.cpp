@@ -79,23 +79,29 @@ void GradientRow(const short* const* gx, const short* const* gy, int cols, float
 
 GradientLevel Gradients(const cv::Mat& image, float min_contrast) {
   GradientLevel level;
-  // 16-bit Sobel of each channel; per pixel the channel with the strongest gradient.
-  std::vector<cv::Mat> channels, dx, dy;
+  // 16-bit Sobel of each channel; per pixel the channel with the strongest gradient. Both by
+  // bands of rows in parallel (the Sobel of a band reads the rows around it, as the whole
+  // image's would).
+  std::vector<cv::Mat> channels;
   cv::split(image, channels);
-  dx.resize(channels.size());
-  dy.resize(channels.size());
-  for (std::size_t c = 0; c < channels.size(); ++c) {
-    cv::Sobel(channels[c], dx[c], CV_16S, 1, 0, 3);
-    cv::Sobel(channels[c], dy[c], CV_16S, 0, 1, 3);
-  }
   const int cols = image.cols, nc = int(channels.size());
+  std::vector<cv::Mat> dx(channels.size()), dy(channels.size());
+  for (std::size_t c = 0; c < channels.size(); ++c) {
+    dx[c].create(image.size(), CV_16S);
+    dy[c].create(image.size(), CV_16S);
+  }
   level.magnitude.create(image.size(), CV_32F);
   level.bins.create(image.size(), CV_8U);
   level.direction.create(image.size(), CV_32FC2);
   // Magnitudes divided by 8 so that a step of h grey levels gives about h / 2 per pixel over
   // the 3-pixel Sobel support, independent of the kernel's weights.
   const float min_squared = std::max(1.f, 64.f * min_contrast * min_contrast);
-  tbb::parallel_for(tbb::blocked_range<int>(0, image.rows, 16), [&](const tbb::blocked_range<int>& rows) {
+  tbb::parallel_for(tbb::blocked_range<int>(0, image.rows, 60), [&](const tbb::blocked_range<int>& rows) {
+    for (std::size_t c = 0; c < channels.size(); ++c) {
+      cv::Mat bx = dx[c].rowRange(rows.begin(), rows.end()), by = dy[c].rowRange(rows.begin(), rows.end());
+      cv::Sobel(channels[c].rowRange(rows.begin(), rows.end()), bx, CV_16S, 1, 0, 3);
+      cv::Sobel(channels[c].rowRange(rows.begin(), rows.end()), by, CV_16S, 0, 1, 3);
+    }
     std::vector<float> scratch(2 * static_cast<std::size_t>(cols));
     for (int y = rows.begin(); y < rows.end(); ++y) {
       const short* gx[3];

@@ -28,7 +28,7 @@
 #include "common/json_file.h"
 #include "formats/view_pack.h"
 #include "online/io/frame_source.h"
-#include "online/refine/pose_refinement.h"
+#include "online/refine/match_refinement.h"
 #include "online/search/gradient_pyramid.h"
 #include "online/search/shape_search.h"
 
@@ -146,15 +146,18 @@ int main(int argc, char** argv) {
         const auto matches = Search(models, pyramid, o);
         stages->search += Seconds(t);
         t = std::chrono::steady_clock::now();
+        // As match-online: every match refined, the best one refined again from its nearest views.
+        RefinedMatch chosen;
         for (const auto& m : matches) {
-          const auto& view = finest.views[std::size_t(m.view)];
-          std::vector<EdgePoint> points;
-          for (const auto& ft : view.features) points.push_back({ft.point_m.cast<double>(), double(ft.angle) + m.rotation_rad});
-          const RefinedPose r = RefinePose(points, pyramid[0], k, m.camera_from_object);
-          if (r.score > best) {
-            best = r.score;
-            at = k.Project(r.camera_from_object * centre);
+          RefinedMatch r = RefineMatch(models, m, pyramid[0], k);
+          if (r.pose.score > best) {
+            best = r.pose.score;
+            chosen = std::move(r);
           }
+        }
+        if (best >= 0) {
+          RefineFromNearestViews(models, 0, pyramid[0], k, &chosen);
+          at = k.Project(chosen.pose.camera_from_object * centre);
         }
         stages->refine += Seconds(t);
         if (best >= 0.6 && (at - truth_px(f)).norm() <= 10) ++*found;

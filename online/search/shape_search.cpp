@@ -147,14 +147,15 @@ struct ResponseMaps {
   int margin = 0, width = 0, height = 0;  // of the level
   int phase_cols = 0, phase_rows = 0;     // of one phase image
   std::vector<uchar> phases;              // [orientation][row phase][column phase][phase_rows][phase_cols]
+  int padded_cols = 0, padded_rows = 0;   // of the plain (not split) maps
+  std::vector<uchar> plain;               // [orientation][padded_rows][padded_cols], for single positions
   const uchar* Phase(int orientation, int row_phase, int col_phase) const {
     return phases.data() + std::size_t(((orientation * 2 + row_phase) * 2 + col_phase)) * std::size_t(phase_rows * phase_cols);
   }
   // The response of orientation bin `o` at level pixel (x, y) (may lie in the margin).
-  int At(int o, int x, int y) const {
-    const int u = x + margin, v = y + margin;
-    return Phase(o, v & 1, u & 1)[std::size_t((v >> 1) * phase_cols + (u >> 1))];
-  }
+  int At(int o, int x, int y) const { return plain[Offset(o, x, y)]; }
+  // Index into `plain` of orientation o at level pixel (x, y); a pixel further is +1, a row +padded_cols.
+  std::size_t Offset(int o, int x, int y) const { return std::size_t((o * padded_rows + y + margin) * padded_cols + x + margin); }
 };
 
 ResponseMaps MakeResponseMaps(const GradientLevel& level, int margin) {
@@ -184,6 +185,9 @@ ResponseMaps MakeResponseMaps(const GradientLevel& level, int margin) {
   r.phase_cols = (pw + 1) / 2;
   r.phase_rows = (ph + 1) / 2;
   r.phases.assign(std::size_t(kOrientationBins * 4 * r.phase_rows * r.phase_cols), 0);
+  r.padded_cols = pw;
+  r.padded_rows = ph;
+  r.plain.assign(std::size_t(kOrientationBins * ph * pw), 0);
   tbb::parallel_for(0, kOrientationBins, [&](int o) {
     uchar lut[256];
     for (int bits = 0; bits < 256; ++bits) {
@@ -203,6 +207,8 @@ ResponseMaps MakeResponseMaps(const GradientLevel& level, int margin) {
         // Columns u = x + margin with u & 1 == cp, at u >> 1.
         for (int x = (cp + r.margin) & 1; x < w; x += 2) d[(x + r.margin) >> 1] = lut[s[x]];
       }
+      uchar* plain = r.plain.data() + r.Offset(o, 0, y);
+      for (int x = 0; x < w; ++x) plain[x] = lut[s[x]];
     }
   });
   return r;
@@ -515,15 +521,25 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     // A few per place: the top level cannot tell views that differ in small parts (a handle)
     // apart, so up to `per_place` candidates near each other (a quarter of the view's size) go
     // down the pyramid, where the finer levels decide.
+    // The kept ones are binned in cells of the largest such distance, so that a candidate is
+    // compared with those of the 3x3 cells around it only.
+    const double cell = 0.25 * std::max(4.0f, radius);
+    const int gw = int(w / cell) + 1, gh = int(h / cell) + 1;
     auto select = [&](const std::vector<Candidate>& sorted, int per_place, int count) {
       std::vector<Candidate> kept;
+      std::vector<std::vector<int>> grid(std::size_t(gw * gh));
       for (const auto& c : sorted) {
+        const int gx = std::clamp(int(c.x / cell), 0, gw - 1), gy = std::clamp(int(c.y / cell), 0, gh - 1);
         int near = 0;
-        for (const auto& k : kept) {
-          const double r = 0.25 * std::max(4.0f, top.views[std::size_t(k.view)].radius_px);
-          near += std::hypot(c.x - k.x, c.y - k.y) < r;
-        }
+        for (int cy = std::max(0, gy - 1); cy <= std::min(gh - 1, gy + 1) && near < per_place; ++cy)
+          for (int cx = std::max(0, gx - 1); cx <= std::min(gw - 1, gx + 1); ++cx)
+            for (int i : grid[std::size_t(cy * gw + cx)]) {
+              const auto& k = kept[std::size_t(i)];
+              const double r = 0.25 * std::max(4.0f, top.views[std::size_t(k.view)].radius_px);
+              near += std::hypot(c.x - k.x, c.y - k.y) < r;
+            }
         if (near >= per_place) continue;
+        grid[std::size_t(gy * gw + gx)].push_back(int(kept.size()));
         kept.push_back(c);
         if (int(kept.size()) >= count) break;
       }
@@ -539,13 +555,16 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       std::vector<Placed> placed;
       PlaceOnTop(view, c.r, &placed);
       const int x0 = int(c.x), y0 = int(c.y);
+      std::vector<std::size_t> offsets(placed.size());
+      for (std::size_t f = 0; f < placed.size(); ++f) offsets[f] = maps.Offset(placed[f].orientation, x0 + placed[f].dx, y0 + placed[f].dy);
       int best = -1;
       for (int ey = -1; ey <= 1; ++ey)
         for (int ex = -1; ex <= 1; ++ex) {
           const int fx = x0 + ex, fy = y0 + ey;
           if (fx < x_lo || fy < y_lo || fx >= x_hi || fy >= y_hi) continue;
+          const uchar* at = maps.plain.data() + std::ptrdiff_t(ey) * maps.padded_cols + ex;
           int sum = 0;
-          for (const auto& p : placed) sum += maps.At(p.orientation, fx + p.dx, fy + p.dy);
+          for (std::size_t off : offsets) sum += at[off];
           if (sum > best) {
             best = sum;
             c.x = fx;

@@ -1,0 +1,67 @@
+#include "online/refine/match_refinement.h"
+
+#include <cmath>
+
+namespace protofind {
+
+std::vector<EdgePoint> ViewEdgePoints(const SearchModels::View& view, double roll_rad) {
+  std::vector<EdgePoint> points;
+  points.reserve(view.features.size());
+  for (const auto& f : view.features) points.push_back({f.point_m.cast<double>(), double(f.angle) + roll_rad});
+  return points;
+}
+
+std::vector<EdgePoint> MatchEdgePoints(const SearchModels& models, const Match& m) {
+  return ViewEdgePoints(models.models[std::size_t(m.model)].levels.front().views[std::size_t(m.view)], m.rotation_rad);
+}
+
+int NearestView(const SearchModels& models, int model, const Eigen::Isometry3d& camera_from_object, double* roll_rad) {
+  const auto& views = models.models[std::size_t(model)].levels.front().views;
+  const Eigen::Vector3d eye = camera_from_object.inverse().translation();
+  const double distance = eye.norm();
+  const Eigen::Vector3d dir = eye / std::max(distance, 1e-12);
+  int best = 0;
+  double best_cost = 1e300;
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    const Eigen::Vector3d view_eye = views[v].camera_from_object.inverse().translation();
+    const double angle = std::acos(std::clamp(dir.dot(views[v].direction.cast<double>()), -1.0, 1.0));
+    const double cost = angle + 0.2 * std::abs(std::log(std::max(view_eye.norm(), 1e-12) / std::max(distance, 1e-12)));
+    if (cost < best_cost) {
+      best_cost = cost;
+      best = int(v);
+    }
+  }
+  // The pose's camera turned against the view's: its turn about the optical axis is the roll.
+  const Eigen::Matrix3d turn = camera_from_object.linear() * views[std::size_t(best)].camera_from_object.linear().transpose();
+  *roll_rad = std::atan2(turn(1, 0), turn(0, 0));
+  return best;
+}
+
+RefinedMatch RefineMatch(const SearchModels& models, const Match& m, const GradientLevel& level, const CameraIntrinsics& k, const RefineOptions& options) {
+  RefinedMatch out;
+  out.view = m.view;
+  out.points = MatchEdgePoints(models, m);
+  out.pose = RefinePose(out.points, level, k, m.camera_from_object, options);
+  return out;
+}
+
+void RefineFromNearestViews(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
+                            const RefineOptions& options) {
+  RefinedMatch& out = *r;
+  // Twice at most: the second view's pose may look from nearer yet another.
+  for (int round = 0; round < 2; ++round) {
+    double roll = 0;
+    const int nearest = NearestView(models, model, out.pose.camera_from_object, &roll);
+    if (nearest == out.view) break;
+    const auto& view = models.models[std::size_t(model)].levels.front().views[std::size_t(nearest)];
+    std::vector<EdgePoint> points = ViewEdgePoints(view, roll);
+    const RefinedPose again = RefinePose(points, level, k, out.pose.camera_from_object, options);
+    // The nearer view's contours, unless they hold up worse on the image.
+    if (again.score < out.pose.score) break;
+    out.pose = again;
+    out.view = nearest;
+    out.points = std::move(points);
+  }
+}
+
+}  // namespace protofind

@@ -1,0 +1,40 @@
+#pragma once
+// From a search match to a refined 6-DoF pose, as match-online and bench_match run it: the
+// matched view's 3D edge points are pulled onto the full-resolution image edges (RefinePose,
+// RefineMatch); then, for the detections kept, when the refined pose looks at the object from
+// nearer another view of the pack, that view's edge points (the contours seen from there) are
+// refined once more from it (RefineFromNearestViews).
+#include <vector>
+
+#include "online/refine/pose_refinement.h"
+#include "online/search/shape_search.h"
+
+namespace protofind {
+
+// A view's 3D edge points with their normals' image directions rotated in-plane by `roll_rad`.
+std::vector<EdgePoint> ViewEdgePoints(const SearchModels::View& view, double roll_rad);
+
+// The matched view's edge points at the match.
+std::vector<EdgePoint> MatchEdgePoints(const SearchModels& models, const Match& m);
+
+// The finest stored view of `model` whose camera position, seen from the object, is nearest to
+// the one of `camera_from_object` (angle, and distance ratio weighted a fifth), and the in-plane
+// rotation of that view in the pose.
+int NearestView(const SearchModels& models, int model, const Eigen::Isometry3d& camera_from_object, double* roll_rad);
+
+struct RefinedMatch {
+  RefinedPose pose;
+  int view = 0;                   // the view whose edge points gave the final pose
+  std::vector<EdgePoint> points;  // those points, their normals as in the image at the pose
+};
+
+// `level` is the full-resolution gradient image of camera `k`.
+RefinedMatch RefineMatch(const SearchModels& models, const Match& m, const GradientLevel& level, const CameraIntrinsics& k,
+                         const RefineOptions& options = {});
+
+// Up to two rounds: the view nearest to the refined pose, if another, refined from that pose; its
+// result replaces `r` unless it scores lower on the image.
+void RefineFromNearestViews(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
+                            const RefineOptions& options = {});
+
+}  // namespace protofind
