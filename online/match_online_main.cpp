@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <map>
+#include <optional>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -258,8 +259,10 @@ int Run(const Options& o) {
       // the ranking, the overlap test and the number of matches are applied after it.
       SearchOptions so = options;
       if (o.refine && so.num_matches > 0) so.num_matches *= 4;
-      std::vector<Found> refined;
-      for (const auto& m : Search(*packs[pi], pyramid, so)) {
+      const std::vector<Match> matches = Search(*packs[pi], pyramid, so);
+      std::vector<std::optional<Found>> candidates(matches.size());
+      tbb::parallel_for(std::size_t(0), matches.size(), [&](std::size_t i) {
+        const Match& m = matches[i];
         Found fd;
         fd.pack = pi;
         fd.m = m;
@@ -267,17 +270,21 @@ int Run(const Options& o) {
         fd.r.camera_from_object = m.camera_from_object;
         fd.r.score = m.score;
         fd.points = MatchEdgePoints(*packs[pi], m);
+        fd.refined_view = m.view;
         if (o.refine) {
           // The matched view's edge points pulled onto the full-resolution image edges, and the
           // score recomputed there; a match whose edges do not hold up is dropped.
           RefinedMatch rm = RefineMatch(*packs[pi], m, pyramid[0], packs[pi]->camera);
-          if (rm.pose.score < o.min_refined_score) continue;
+          if (rm.pose.score < o.min_refined_score) return;
           fd.r = rm.pose;
           fd.points = std::move(rm.points);
           fd.refined_view = rm.view;
         }
-        refined.push_back(std::move(fd));
-      }
+        candidates[i] = std::move(fd);
+      });
+      std::vector<Found> refined;
+      for (auto& c : candidates)
+        if (c) refined.push_back(std::move(*c));
       std::stable_sort(refined.begin(), refined.end(), [](const Found& a, const Found& b) {
         return a.m.model != b.m.model ? a.m.model < b.m.model : a.r.score > b.r.score;
       });

@@ -13,6 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/rgbd/linemod.hpp>
 #include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
 
 #include <malloc.h>
 
@@ -147,9 +148,10 @@ int main(int argc, char** argv) {
         stages->search += Seconds(t);
         t = std::chrono::steady_clock::now();
         // As match-online: every match refined, the best one refined again from its nearest views.
+        std::vector<RefinedMatch> all(matches.size());
+        tbb::parallel_for(std::size_t(0), matches.size(), [&](std::size_t i) { all[i] = RefineMatch(models, matches[i], pyramid[0], k); });
         RefinedMatch chosen;
-        for (const auto& m : matches) {
-          RefinedMatch r = RefineMatch(models, m, pyramid[0], k);
+        for (auto& r : all) {
           if (r.pose.score > best) {
             best = r.pose.score;
             chosen = std::move(r);
