@@ -25,29 +25,7 @@ distance_min_m: 0.5
 distance_max_m: 0.9
 camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5, width: 640, height: 480}
 YAML
-"$pf" --log-level warn make-database --out "$out/database" --seed 5 --instances-per-class 4 --outliers-per-kind 0 >/dev/null
-python3 - "$out" <<'PY'
-import json, sys
-out = sys.argv[1]
-truth = json.load(open(out + "/database/truth.json"))["models"]
-for m in json.load(open(out + "/database/catalog.json"))["models"]:
-    if truth[m["uid"]]["class"] == "mug" and truth[m["uid"]]["role"] == "object":
-        entry = dict(m, file="database/" + m["file"])
-        json.dump({"format": "protofind-models", "format_version": 1, "label": "mug", "models": [entry]}, open(out + "/generated.json", "w"))
-        break
-PY
-models=("$out/generated.json")
-ycb="$root/../shared/data/models/ycb/models/025_mug/textured.obj"
-if [[ -f $ycb ]]; then
-  python3 - "$ycb" "$out/ycb_mug.json" <<'PY'
-import json, sys
-json.dump({"format": "protofind-models", "format_version": 1, "label": "mug",
-           "models": [{"uid": "025_mug", "name": "025_mug", "file": sys.argv[1], "units": "m", "up_axis": "+z"}]}, open(sys.argv[2], "w"))
-PY
-  models+=("$out/ycb_mug.json")
-else
-  echo "note: $ycb absent; the generated mug only"
-fi
+mapfile -t models < <("$root/scripts/mug_models.sh" "$out")
 for model in "${models[@]}"; do
   name=$(basename "$model" .json)
   dir="$out/$name"
