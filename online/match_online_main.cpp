@@ -53,10 +53,24 @@ struct Options {
   std::vector<int> obj_ids;
   int obj_id = 0;  // > 0: every model is this object
   bool refine = true;
+  bool up_turns = false;
   double min_refined_score = 0.6;
   bool track = false;
   bool side_by_side = false;
 };
+
+// The turns --up-turns tries: +-8, 16, 24, 32 and 45 degrees.
+const std::vector<double>& UpTurns() {
+  static const std::vector<double> turns = [] {
+    std::vector<double> t;
+    for (double deg : {8.0, 16.0, 24.0, 32.0, 45.0}) {
+      t.push_back(-deg * M_PI / 180);
+      t.push_back(deg * M_PI / 180);
+    }
+    return t;
+  }();
+  return turns;
+}
 
 // Row-major 3x3, as the JSON lines carry rotations.
 nlohmann::json RowMajor(const Eigen::Matrix3d& r) {
@@ -303,6 +317,7 @@ int Run(const Options& o) {
           Found& fd = out[i];
           RefinedMatch rm{fd.r, fd.refined_view, std::move(fd.points)};
           RefineFromNearestViews(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &rm);
+          if (o.up_turns) RefineTurnsAboutUp(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &rm, UpTurns());
           fd.r = rm.pose;
           fd.refined_view = rm.view;
           fd.points = std::move(rm.points);
@@ -515,6 +530,9 @@ int main(int argc, char** argv) {
               app.add_option("--min-refined-score", o->min_refined_score, "lowest score on the full image after refinement")
                   ->capture_default_str()
                   ->check(CLI::Range(0.0, 1.0));
+              app.add_flag("--up-turns", o->up_turns,
+                           "also try each kept detection turned about the model's up axis (+-8 to 45 deg) and keep the best refined one: "
+                           "the turn of a mug's handle (about 6 ms more per detection)");
               app.add_flag("--track", o->track, "narrow each frame's search around the last frame's objects (about +-10%); the full range when lost");
               app.add_flag("--side-by-side", o->side_by_side, "each --input frame holds the left and the right image side by side (needs --stereo-calib)");
               app.add_option("--scene-id", o->scene_id, "scene_id written with the detections")->capture_default_str();

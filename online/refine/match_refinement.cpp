@@ -64,4 +64,36 @@ void RefineFromNearestViews(const SearchModels& models, int model, const Gradien
   }
 }
 
+void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
+                        const std::vector<double>& angles_rad, const RefineOptions& options) {
+  const auto& views = models.models[std::size_t(model)].levels.front().views;
+  const auto& v0 = views[std::size_t(r->view)];
+  const Eigen::Vector3d centre = v0.camera_from_object.inverse() * Eigen::Vector3d(0, 0, v0.distance_m);
+  // Each turn refined briefly; the best of them refined fully, then against the pose as it is.
+  RefineOptions brief = options;
+  brief.iterations = std::min(options.iterations, 3);
+  RefinedMatch best_turn;
+  best_turn.pose.score = -1;
+  for (double a : angles_rad) {
+    Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+    turn.translate(centre);
+    turn.rotate(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()));
+    turn.translate(-centre);
+    const Eigen::Isometry3d start = r->pose.camera_from_object * turn;
+    RefinedMatch t;
+    double roll = 0;
+    t.view = NearestView(models, model, start, &roll);
+    t.points = ViewEdgePoints(views[std::size_t(t.view)], roll);
+    t.pose = RefinePose(t.points, level, k, start, brief);
+    if (t.pose.score > best_turn.pose.score) best_turn = std::move(t);
+  }
+  RefinedMatch best = *r;
+  if (best_turn.pose.score > 0) {
+    best_turn.pose = RefinePose(best_turn.points, level, k, best_turn.pose.camera_from_object, options);
+    RefineFromNearestViews(models, model, level, k, &best_turn, options);
+    if (best_turn.pose.score > best.pose.score) best = std::move(best_turn);
+  }
+  *r = std::move(best);
+}
+
 }  // namespace protofind

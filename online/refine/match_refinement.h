@@ -37,4 +37,12 @@ RefinedMatch RefineMatch(const SearchModels& models, const Match& m, const Gradi
 void RefineFromNearestViews(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                             const RefineOptions& options = {});
 
+// The pose turned about the object's up axis (z of the model, through the centre its views look
+// at) by each of `angles_rad`, each refined from the view nearest to it; the best-scoring one
+// replaces `r` if it scores higher. Table-top objects turn about that axis, and the parts that
+// tell the turn (a mug's handle) are few of the edge points: a local refinement does not move
+// them across, and the score of a turned pose tells.
+void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
+                        const std::vector<double>& angles_rad, const RefineOptions& options = {});
+
 }  // namespace protofind

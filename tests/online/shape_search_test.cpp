@@ -2,6 +2,7 @@
 // its data (a pack and rendered frames); the matcher itself links none of them.
 #include "online/search/shape_search.h"
 
+#include "online/refine/match_refinement.h"
 #include "online/refine/pose_refinement.h"
 
 #include <gtest/gtest.h>
@@ -199,6 +200,47 @@ TEST(PoseRefinement, PullsPerturbedPosesOntoTheImageEdges) {
       EXPECT_GT(r.inliers, 20);
       EXPECT_TRUE(r.covariance.allFinite());
     }
+  }
+}
+
+}  // namespace
+}  // namespace protofind
+
+namespace protofind {
+namespace {
+
+TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = models.models[0].levels.front();
+  std::vector<double> turns;
+  for (double deg : {8.0, 16.0, 24.0, 32.0, 45.0}) {
+    turns.push_back(-deg * M_PI / 180);
+    turns.push_back(deg * M_PI / 180);
+  }
+  auto angle_deg = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+    return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / M_PI;
+  };
+  for (std::size_t v : {finest.views.size() / 4, finest.views.size() / 2}) {
+    const Eigen::Isometry3d truth = finest.views[v].camera_from_object;
+    const auto pyramid = BuildGradientPyramid(f.Frame(truth), {1, 10.f});
+    // The teapot turned by 20 degrees about its up axis, through the centre the views look at.
+    const Eigen::Vector3d centre = truth.inverse() * Eigen::Vector3d(0, 0, finest.views[v].distance_m);
+    Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+    turn.translate(centre);
+    turn.rotate(Eigen::AngleAxisd(20 * M_PI / 180, Eigen::Vector3d::UnitZ()));
+    turn.translate(-centre);
+    const Eigen::Isometry3d start = truth * turn;
+    RefinedMatch r;
+    double roll = 0;
+    r.view = NearestView(models, 0, start, &roll);
+    r.points = ViewEdgePoints(finest.views[std::size_t(r.view)], roll);
+    r.pose = RefinePose(r.points, pyramid[0], f.range.camera, start);
+    const double local = angle_deg(r.pose.camera_from_object, truth);
+    RefineTurnsAboutUp(models, 0, pyramid[0], f.range.camera, &r, turns);
+    const double turned = angle_deg(r.pose.camera_from_object, truth);
+    EXPECT_GT(local, 8.0) << "view " << v << ": the local refinement alone should stay far off";
+    EXPECT_LT(turned, 4.0) << "view " << v << ": " << local << " -> " << turned << " deg";
   }
 }
 
