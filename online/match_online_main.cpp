@@ -532,7 +532,7 @@ int main(int argc, char** argv) {
                   ->check(CLI::Range(0.0, 1.0));
               app.add_flag("--up-turns", o->up_turns,
                            "also try each kept detection turned about the model's up axis (+-8 to 45 deg) and keep the best refined one: "
-                           "the turn of a mug's handle (about 6 ms more per detection)");
+                           "the turn of a mug's handle (about 3 ms more per detection)");
               app.add_flag("--track", o->track, "narrow each frame's search around the last frame's objects (about +-10%); the full range when lost");
               app.add_flag("--side-by-side", o->side_by_side, "each --input frame holds the left and the right image side by side (needs --stereo-calib)");
               app.add_option("--scene-id", o->scene_id, "scene_id written with the detections")->capture_default_str();

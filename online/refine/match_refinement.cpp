@@ -18,14 +18,15 @@ std::vector<EdgePoint> MatchEdgePoints(const SearchModels& models, const Match& 
 int NearestView(const SearchModels& models, int model, const Eigen::Isometry3d& camera_from_object, double* roll_rad) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
   const Eigen::Vector3d eye = camera_from_object.inverse().translation();
-  const double distance = eye.norm();
-  const Eigen::Vector3d dir = eye / std::max(distance, 1e-12);
+  const Eigen::Vector3f dir = eye.normalized().cast<float>();
+  const float log_distance = float(std::log(std::max(eye.norm(), 1e-9)));
+  // The angle as the chord 2 sin(angle / 2) (monotone in it, and equal to it for near views),
+  // so that no view costs a trigonometric call.
   int best = 0;
-  double best_cost = 1e300;
+  float best_cost = 1e30f;
   for (std::size_t v = 0; v < views.size(); ++v) {
-    const Eigen::Vector3d view_eye = views[v].camera_from_object.inverse().translation();
-    const double angle = std::acos(std::clamp(dir.dot(views[v].direction.cast<double>()), -1.0, 1.0));
-    const double cost = angle + 0.2 * std::abs(std::log(std::max(view_eye.norm(), 1e-12) / std::max(distance, 1e-12)));
+    const float chord = std::sqrt(std::max(0.f, 2.f - 2.f * dir.dot(views[v].direction)));
+    const float cost = chord + 0.2f * std::abs(views[v].log_eye_distance - log_distance);
     if (cost < best_cost) {
       best_cost = cost;
       best = int(v);
@@ -69,7 +70,8 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
   const auto& views = models.models[std::size_t(model)].levels.front().views;
   const auto& v0 = views[std::size_t(r->view)];
   const Eigen::Vector3d centre = v0.camera_from_object.inverse() * Eigen::Vector3d(0, 0, v0.distance_m);
-  // Each turn refined briefly; the best of them refined fully, then against the pose as it is.
+  // Each turn refined briefly on a subset of its points; the best of them refined fully, then
+  // compared with the pose as it is.
   RefineOptions brief = options;
   brief.iterations = std::min(options.iterations, 3);
   RefinedMatch best_turn;
@@ -84,7 +86,12 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
     double roll = 0;
     t.view = NearestView(models, model, start, &roll);
     t.points = ViewEdgePoints(views[std::size_t(t.view)], roll);
-    t.pose = RefinePose(t.points, level, k, start, brief);
+    // An even subset of at most 240 points for the brief refinement: the turns are compared
+    // with each other on it.
+    std::vector<EdgePoint> subset;
+    const std::size_t n = t.points.size(), keep = std::min<std::size_t>(n, 240);
+    for (std::size_t i = 0; i < keep; ++i) subset.push_back(t.points[i * n / keep]);
+    t.pose = RefinePose(subset, level, k, start, brief);
     if (t.pose.score > best_turn.pose.score) best_turn = std::move(t);
   }
   RefinedMatch best = *r;

@@ -18,7 +18,7 @@ std::vector<EdgePoint> ViewEdgePoints(const SearchModels::View& view, double rol
 std::vector<EdgePoint> MatchEdgePoints(const SearchModels& models, const Match& m);
 
 // The finest stored view of `model` whose camera position, seen from the object, is nearest to
-// the one of `camera_from_object` (angle, and distance ratio weighted a fifth), and the in-plane
+// the one of `camera_from_object` (angle, and log distance ratio weighted a fifth), and the in-plane
 // rotation of that view in the pose.
 int NearestView(const SearchModels& models, int model, const Eigen::Isometry3d& camera_from_object, double* roll_rad);
 

@@ -58,7 +58,9 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
           for (int c = 0; c < 4; ++c) t(r, c) = pl.camera_from_object[16 * v + std::size_t(4 * r + c)];
         view.camera_from_object.matrix() = t;
         view.distance_m = pl.view_params[3 * v + 2];
-        view.direction = view.camera_from_object.inverse().translation().normalized().cast<float>();
+        const Eigen::Vector3d eye = view.camera_from_object.inverse().translation();
+        view.direction = eye.normalized().cast<float>();
+        view.log_eye_distance = float(std::log(std::max(eye.norm(), 1e-9)));
         for (std::uint64_t i = pl.feature_offsets[v]; i < pl.feature_offsets[v + 1]; ++i) {
           const float* f = &pl.features[6 * i];
           Feature feature{float(f[0] - k.cx), float(f[1] - k.cy), f[2], std::cos(f[2]), std::sin(f[2]), Eigen::Vector3f(f[3], f[4], f[5])};

@@ -66,7 +66,8 @@ class SearchModels {
   struct View {
     Eigen::Isometry3d camera_from_object;  // looking at the object centre, roll 0
     double distance_m = 0;
-    Eigen::Vector3f direction = Eigen::Vector3f::UnitZ();  // object -> camera, object frame
+    Eigen::Vector3f direction = Eigen::Vector3f::UnitZ();  // object origin -> camera, object frame
+    float log_eye_distance = 0;                            // log of that distance in metres
     std::vector<Feature> features;
     std::vector<Feature> sparse;  // an even subset of at most 96, for the position search
     std::vector<int> children;  // on the next finer stored level
