@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Detection recall of match-online (issue 6's figure): a generated mug and the YCB mug (when
 # ../shared/data is there) at their true size on a table at 0.5-0.9 m among clutter (monocular:
-# the size is given), once unoccluded and once with
-# an occluder hiding up to 25% of the target; judged by eval at MSPD <= 10 px, with the false
-# positives per 100 frames.
+# the size is given), once unoccluded and once with an occluder hiding up to 25% of the target;
+# match-online with its defaults and with --up-turns, judged by eval at MSPD <= 10 px, with the
+# false positives per 100 frames.
 #   scripts/recall_bench.sh [OUT_DIR] [FRAMES]   (defaults: recall-bench-output 30)
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -34,9 +34,12 @@ for model in "${models[@]}"; do
     set_dir="$dir/occlusion_$occlusion"
     "$pf" --log-level warn render-scenes --models "$model" --pose-range "$out/range.yaml" --out "$set_dir" --frames "$frames" --seed 7 \
       --clutter 3 --occlusion "$occlusion" --scale-range 1 1 >/dev/null
-    "$mo" --log-level warn --packs "$dir/pack.h5" --calib "$set_dir/calibration/camera.yml" --input "$set_dir/test/000001/rgb" \
-      --obj-id 1 > "$set_dir/det.jsonl"
     echo "== $name: $frames frames at 0.5-0.9 m, occluder hiding up to $occlusion of the target"
-    "$pf" --log-level warn eval --gt "$set_dir" --detections "$set_dir/det.jsonl" | grep -E "^(all|object)|recall at MSPD|time per"
+    for flags in "" "--up-turns"; do
+      "$mo" --log-level warn --packs "$dir/pack.h5" --calib "$set_dir/calibration/camera.yml" --input "$set_dir/test/000001/rgb" \
+        --obj-id 1 $flags > "$set_dir/det$flags.jsonl"
+      echo "match-online ${flags:-(defaults)}:"
+      "$pf" --log-level warn eval --gt "$set_dir" --detections "$set_dir/det$flags.jsonl" | grep -E "^(all|object)|recall at MSPD|time per"
+    done
   done
 done
