@@ -8,10 +8,12 @@
 // The score of a view at an image position and in-plane rotation is the mean, over the view's
 // edge features, of |cos| of the angle between the model's and the image's gradient direction
 // (polarity ignored; image gradients under the contrast threshold count 0). Every view of the
-// top level is scanned at every position and every rotation step of the pack's roll range with
-// response maps; each candidate is then tracked down the pyramid through the view hierarchy
-// (children of the view, neighbouring rotations, a few pixels around) to the finest stored level,
-// and below it with that view's features scaled, down to the full image.
+// top level is scanned at every second position (the spread covers the pixel between) and every
+// rotation step of the pack's roll range with response maps; each candidate is then tracked down
+// the pyramid through the view hierarchy (children of the view, neighbouring rotations inside the
+// roll range, a hill climb over pixels) to the finest stored level, where the strongest places
+// are compared with the nearest views, and below it with that view's features scaled, down to
+// the full image.
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
@@ -69,7 +71,7 @@ class SearchModels {
     Eigen::Vector3f direction = Eigen::Vector3f::UnitZ();  // object origin -> camera, object frame
     float log_eye_distance = 0;                            // log of that distance in metres
     std::vector<Feature> features;
-    std::vector<Feature> sparse;  // an even subset of at most 96, for the position search
+    std::vector<Feature> sparse;  // an even subset of at most 320, for the position search
     std::vector<int> children;  // on the next finer stored level
     int parent = -1;            // on the next coarser stored level
     float radius_px = 0;        // largest feature offset
