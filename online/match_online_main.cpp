@@ -59,19 +59,6 @@ struct Options {
   bool side_by_side = false;
 };
 
-// The turns --up-turns tries: +-8, 16, 24, 32 and 45 degrees.
-const std::vector<double>& UpTurns() {
-  static const std::vector<double> turns = [] {
-    std::vector<double> t;
-    for (double deg : {8.0, 16.0, 24.0, 32.0, 45.0}) {
-      t.push_back(-deg * M_PI / 180);
-      t.push_back(deg * M_PI / 180);
-    }
-    return t;
-  }();
-  return turns;
-}
-
 // Row-major 3x3, as the JSON lines carry rotations.
 nlohmann::json RowMajor(const Eigen::Matrix3d& r) {
   return {r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2)};
@@ -283,7 +270,6 @@ int Run(const Options& o) {
         fd.tracked = tracked;
         fd.r.camera_from_object = m.camera_from_object;
         fd.r.score = m.score;
-        fd.points = MatchEdgePoints(*packs[pi], m);
         fd.refined_view = m.view;
         if (o.refine) {
           // The matched view's edge points pulled onto the full-resolution image edges, and the
@@ -293,6 +279,8 @@ int Run(const Options& o) {
           fd.r = rm.pose;
           fd.points = std::move(rm.points);
           fd.refined_view = rm.view;
+        } else {
+          fd.points = MatchEdgePoints(*packs[pi], m);
         }
         candidates[i] = std::move(fd);
       });
@@ -317,7 +305,7 @@ int Run(const Options& o) {
           Found& fd = out[i];
           RefinedMatch rm{fd.r, fd.refined_view, std::move(fd.points)};
           RefineFromNearestViews(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &rm);
-          if (o.up_turns) RefineTurnsAboutUp(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &rm, UpTurns());
+          if (o.up_turns) RefineTurnsAboutUp(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &rm, UpTurnAngles());
           fd.r = rm.pose;
           fd.refined_view = rm.view;
           fd.points = std::move(rm.points);

@@ -68,8 +68,7 @@ void RefineFromNearestViews(const SearchModels& models, int model, const Gradien
 void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                         const std::vector<double>& angles_rad, const RefineOptions& options) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
-  const auto& v0 = views[std::size_t(r->view)];
-  const Eigen::Vector3d centre = v0.camera_from_object.inverse() * Eigen::Vector3d(0, 0, v0.distance_m);
+  const Eigen::Vector3d centre = views[std::size_t(r->view)].centre_m();
   // Each turn refined briefly on a subset of its points; the best of them refined fully, then
   // compared with the pose as it is.
   RefineOptions brief = options;
@@ -88,10 +87,7 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
     t.points = ViewEdgePoints(views[std::size_t(t.view)], roll);
     // An even subset of at most 240 points for the brief refinement: the turns are compared
     // with each other on it.
-    std::vector<EdgePoint> subset;
-    const std::size_t n = t.points.size(), keep = std::min<std::size_t>(n, 240);
-    for (std::size_t i = 0; i < keep; ++i) subset.push_back(t.points[i * n / keep]);
-    t.pose = RefinePose(subset, level, k, start, brief);
+    t.pose = RefinePose(EvenSubset(t.points, 240), level, k, start, brief);
     if (t.pose.score > best_turn.pose.score) best_turn = std::move(t);
   }
   RefinedMatch best = *r;
@@ -101,6 +97,18 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
     if (best_turn.pose.score > best.pose.score) best = std::move(best_turn);
   }
   *r = std::move(best);
+}
+
+const std::vector<double>& UpTurnAngles() {
+  static const std::vector<double> turns = [] {
+    std::vector<double> t;
+    for (double deg : {8.0, 16.0, 24.0, 32.0, 45.0}) {
+      t.push_back(-deg * M_PI / 180);
+      t.push_back(deg * M_PI / 180);
+    }
+    return t;
+  }();
+  return turns;
 }
 
 }  // namespace protofind

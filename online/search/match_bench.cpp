@@ -47,17 +47,14 @@ struct Frame {
   Eigen::Isometry3d truth;  // camera from object, metres
 };
 
-// The object centre the views look at, in the object frame, from one view.
-Eigen::Vector3d ObjectCentre(const SearchModels::View& v) { return v.camera_from_object.inverse() * Eigen::Vector3d(0, 0, v.distance_m); }
-
 cv::Ptr<cv::linemod::Detector> MakeLineModDetector(const SearchModels& models, std::vector<cv::Point2f>* centres) {
   auto detector = cv::linemod::getDefaultLINE();
   const int levels = detector->pyramidLevels();
   const auto& views = models.models[0].levels.front().views;
   for (const auto& v : views) {
     // 63 features spread over the view's list, on each pyramid level (coordinates halved).
-    const std::size_t n = v.features.size(), keep = std::min<std::size_t>(63, n);
     std::vector<cv::linemod::Template> templates(static_cast<std::size_t>(levels));
+    const auto spread = EvenSubset(v.features, 63);
     int min_x = 1 << 30, min_y = 1 << 30;
     for (const auto& f : v.features) {
       min_x = std::min(min_x, int(std::floor(f.dx)));
@@ -68,8 +65,7 @@ cv::Ptr<cv::linemod::Detector> MakeLineModDetector(const SearchModels& models, s
       t.pyramid_level = l;
       int max_x = 0, max_y = 0;
       std::map<std::pair<int, int>, bool> used;
-      for (std::size_t i = 0; i < keep; ++i) {
-        const auto& f = v.features[i * n / keep];
+      for (const auto& f : spread) {
         const int x = int(std::floor((f.dx - min_x) / (1 << l))), y = int(std::floor((f.dy - min_y) / (1 << l)));
         if (used[{x, y}]) continue;
         used[{x, y}] = true;
@@ -106,7 +102,7 @@ int main(int argc, char** argv) {
     if (models.models.empty() || models.models[0].levels.front().level != 0) throw InputError(std::string(argv[1]) + ": the finest level must be 0");
     const auto& finest = models.models[0].levels.front();
     const CameraIntrinsics& k = models.camera;
-    const Eigen::Vector3d centre = ObjectCentre(finest.views.front());
+    const Eigen::Vector3d centre = finest.views.front().centre_m();
     // Frames and their truth.
     const fs::path scene = fs::path(argv[2]) / "test/000001";
     const auto gt = ReadJsonFile(scene / "scene_gt.json");

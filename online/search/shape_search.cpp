@@ -68,8 +68,7 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
           view.features.push_back(feature);
         }
         // An even subset for the position search while tracking (all features score the result).
-        const std::size_t n = view.features.size(), keep = std::min<std::size_t>(n, kSparseFeatures);
-        for (std::size_t i = 0; i < keep; ++i) view.sparse.push_back(view.features[i * n / keep]);
+        view.sparse = EvenSubset(view.features, kSparseFeatures);
         l.views.push_back(std::move(view));
       }
       m.levels.push_back(std::move(l));
@@ -85,10 +84,7 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
     // Children: the finer level's views that name a view as their parent.
     for (std::size_t li = 0; li + 1 < m.levels.size(); ++li) {
       const auto& parents = pm.levels[li].parent;
-      for (std::size_t v = 0; v < parents.size(); ++v) {
-        m.levels[li + 1].views[std::size_t(parents[v])].children.push_back(int(v));
-        m.levels[li].views[v].parent = parents[v];
-      }
+      for (std::size_t v = 0; v < parents.size(); ++v) m.levels[li + 1].views[std::size_t(parents[v])].children.push_back(int(v));
     }
     models.push_back(std::move(m));
   }
@@ -238,6 +234,10 @@ struct Candidate {
   double x = 0, y = 0, r = 0;
 };
 
+// Candidates closer than a quarter of their view's radius (at least 1 px) are at one place.
+double PlaceRadius(float view_radius_px) { return 0.25 * std::max(4.0f, view_radius_px); }
+bool SamePlace(const Candidate& a, const Candidate& b, float view_radius_px) { return std::hypot(a.x - b.x, a.y - b.y) < PlaceRadius(view_radius_px); }
+
 // Whether a view lies inside the search-time narrowing of distance and viewing direction.
 bool ViewAllowed(const SearchModels::View& view, const SearchOptions::PoseNarrowing& o) {
   if (o.distance_max_m > 0 && (view.distance_m < o.distance_min_m || view.distance_m > o.distance_max_m)) return false;
@@ -280,11 +280,22 @@ Candidate ClimbPlacement(const std::vector<SearchModels::Feature>& features, con
   }
 }
 
+// ClimbPlacement at rotation r and its two neighbouring steps (those inside [roll_lo, roll_hi]),
+// each result handed to `visit`.
+template <class Visit>
+void ClimbNearbyRolls(const std::vector<SearchModels::Feature>& features, const GradientLevel& g, const CameraIntrinsics& k, double x0, double y0,
+                      double r, double step, double scale, const SearchOptions& o, double roll_lo, double roll_hi, Visit visit) {
+  for (int t = -1; t <= 1; ++t) {
+    const double rt = r + t * step;
+    if (t && (rt < roll_lo - 1e-9 || rt > roll_hi + 1e-9)) continue;
+    visit(ClimbPlacement(features, g, k, x0, y0, rt, scale, o));
+  }
+}
+
 // Tracks a candidate from the top stored level down to the finest stored level; rotations stay
 // inside [roll_lo, roll_hi].
 Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, const std::vector<GradientLevel>& pyramid, Candidate c,
                 const SearchOptions& o, const std::vector<std::vector<char>>* allowed, int top_index, double roll_lo, double roll_hi) {
-  auto inside = [&](double r) { return r >= roll_lo - 1e-9 && r <= roll_hi + 1e-9; };
   // Down the stored levels, through the view hierarchy.
   for (int li = top_index - 1; li >= 0; --li) {
     const auto& level = m.levels[std::size_t(li)];
@@ -298,12 +309,10 @@ Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, co
       if (allowed && !(*allowed)[std::size_t(li)][std::size_t(v)]) continue;
       const auto& view = level.views[std::size_t(v)];
       const double step = 1.0 / std::max(2.0f, view.radius_px);
-      for (int t = -1; t <= 1; ++t) {
-        if (t && !inside(c.r + t * step)) continue;
-        Candidate p = ClimbPlacement(view.sparse, g, k, x0, y0, c.r + t * step, 1.0, o);
+      ClimbNearbyRolls(view.sparse, g, k, x0, y0, c.r, step, 1.0, o, roll_lo, roll_hi, [&](Candidate p) {
         p.view = v;
         if (p.score > best.score) best = p;
-      }
+      });
     }
     if (best.score < 0) return {-1, 0, 0, 0, 0};  // a view with no children: the hierarchy ends
     // The placement found with the subset, scored with all of the view's features.
@@ -350,14 +359,11 @@ Candidate BestRelative(const SearchModels::Model& m, const CameraIntrinsics& cam
     if (allowed && !(*allowed)[std::size_t(v)]) continue;
     const auto& view = level.views[std::size_t(v)];
     const double step = 1.0 / std::max(2.0f, view.radius_px);
-    for (int t = -1; t <= 1; ++t) {
-      const double r = c.r + t * step;
-      if (r < roll_lo - 1e-9 || r > roll_hi + 1e-9) continue;
-      Candidate p = ClimbPlacement(view.sparse, g, k, c.x, c.y, r, 1.0, o);
+    ClimbNearbyRolls(view.sparse, g, k, c.x, c.y, c.r, step, 1.0, o, roll_lo, roll_hi, [&](Candidate p) {
       p.view = v;
       p.score = ScoreAt(view.features, g, k, p.x, p.y, p.r, 1.0, 0.0, 0.0);
       if (p.score > best.score) best = p;
-    }
+    });
   }
   return best;
 }
@@ -368,7 +374,6 @@ Candidate BestRelative(const SearchModels::Model& m, const CameraIntrinsics& cam
 Candidate PlaceBelowFinest(const SearchModels::Model& m, const CameraIntrinsics& camera, const std::vector<GradientLevel>& pyramid, Candidate c,
                            const SearchOptions& o, double roll_lo, double roll_hi) {
   const int finest = m.levels.front().level;
-  auto inside = [&](double r) { return r >= roll_lo - 1e-9 && r <= roll_hi + 1e-9; };
   const double stored_score = c.score;
   const auto& view = m.levels.front().views[std::size_t(c.view)];
   for (int l = finest - 1; l >= 0; --l) {
@@ -379,12 +384,10 @@ Candidate PlaceBelowFinest(const SearchModels::Model& m, const CameraIntrinsics&
     const double step = 1.0 / std::max(2.0, view.radius_px * scale);
     Candidate best = c;
     best.score = -1;
-    for (int t = -1; t <= 1; ++t) {
-      if (t && !inside(c.r + t * step)) continue;
-      Candidate p = ClimbPlacement(view.sparse, g, k, x0, y0, c.r + t * step, scale, o);
+    ClimbNearbyRolls(view.sparse, g, k, x0, y0, c.r, step, scale, o, roll_lo, roll_hi, [&](Candidate p) {
       p.view = c.view;
       if (p.score > best.score) best = p;
-    }
+    });
     c = best;
   }
   c.score = stored_score;
@@ -525,7 +528,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     // down the pyramid, where the finer levels decide.
     // The kept ones are binned in cells of the largest such distance, so that a candidate is
     // compared with those of the 3x3 cells around it only.
-    const double cell = 0.25 * std::max(4.0f, radius);
+    const double cell = PlaceRadius(radius);
     const int gw = int(w / cell) + 1, gh = int(h / cell) + 1;
     auto select = [&](const std::vector<Candidate>& sorted, int per_place, int count) {
       std::vector<Candidate> kept;
@@ -537,8 +540,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
           for (int cx = std::max(0, gx - 1); cx <= std::min(gw - 1, gx + 1); ++cx)
             for (int i : grid[std::size_t(cy * gw + cx)]) {
               const auto& k = kept[std::size_t(i)];
-              const double r = 0.25 * std::max(4.0f, top.views[std::size_t(k.view)].radius_px);
-              near += std::hypot(c.x - k.x, c.y - k.y) < r;
+              near += SamePlace(c, k, top.views[std::size_t(k.view)].radius_px);
             }
         if (near >= per_place) continue;
         grid[std::size_t(gy * gw + gx)].push_back(int(kept.size()));
@@ -591,10 +593,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     for (std::size_t i : order) {
       if (tracked[i].score < o.min_score || strongest.size() >= polish) break;
       bool near = false;
-      for (std::size_t j : strongest) {
-        const double r = 0.25 * std::max(4.0f, m.levels.front().views[std::size_t(tracked[j].view)].radius_px);
-        near = near || std::hypot(tracked[i].x - tracked[j].x, tracked[i].y - tracked[j].y) < r;
-      }
+      for (std::size_t j : strongest) near = near || SamePlace(tracked[i], tracked[j], m.levels.front().views[std::size_t(tracked[j].view)].radius_px);
       if (!near) strongest.push_back(i);
     }
     tbb::parallel_for(std::size_t(0), strongest.size(), [&](std::size_t i) {

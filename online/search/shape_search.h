@@ -17,6 +17,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -73,8 +74,9 @@ class SearchModels {
     std::vector<Feature> features;
     std::vector<Feature> sparse;  // an even subset of at most 320, for the position search
     std::vector<int> children;  // on the next finer stored level
-    int parent = -1;            // on the next coarser stored level
     float radius_px = 0;        // largest feature offset
+    // The object centre the view looks at, object frame.
+    Eigen::Vector3d centre_m() const { return camera_from_object.inverse() * Eigen::Vector3d(0, 0, distance_m); }
   };
   struct Level {
     int level = 0;
@@ -108,6 +110,16 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
 // The camera rotation that moves a view's object centre from the principal point to (x, y) and
 // rolls it by r (camera `k` of the level the pixel is on).
 Eigen::Matrix3d PlacementRotation(const CameraIntrinsics& k, double x, double y, double r);
+
+// At most `count` elements of `all`, evenly spread over it, in order.
+template <class T>
+std::vector<T> EvenSubset(const std::vector<T>& all, std::size_t count) {
+  const std::size_t n = all.size(), keep = std::min(n, count);
+  std::vector<T> out;
+  out.reserve(keep);
+  for (std::size_t i = 0; i < keep; ++i) out.push_back(all[i * n / keep]);
+  return out;
+}
 
 // Intersection over union of two image boxes (the overlap that max_overlap bounds).
 inline double BoxIoU(const cv::Rect2d& a, const cv::Rect2d& b) {

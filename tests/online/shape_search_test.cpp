@@ -213,11 +213,6 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
   const auto& finest = models.models[0].levels.front();
-  std::vector<double> turns;
-  for (double deg : {8.0, 16.0, 24.0, 32.0, 45.0}) {
-    turns.push_back(-deg * M_PI / 180);
-    turns.push_back(deg * M_PI / 180);
-  }
   auto angle_deg = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
     return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / M_PI;
   };
@@ -237,7 +232,7 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
     r.points = ViewEdgePoints(finest.views[std::size_t(r.view)], roll);
     r.pose = RefinePose(r.points, pyramid[0], f.range.camera, start);
     const double local = angle_deg(r.pose.camera_from_object, truth);
-    RefineTurnsAboutUp(models, 0, pyramid[0], f.range.camera, &r, turns);
+    RefineTurnsAboutUp(models, 0, pyramid[0], f.range.camera, &r, UpTurnAngles());
     const double turned = angle_deg(r.pose.camera_from_object, truth);
     EXPECT_GT(local, 8.0) << "view " << v << ": the local refinement alone should stay far off";
     EXPECT_LT(turned, 4.0) << "view " << v << ": " << local << " -> " << turned << " deg";
