@@ -1,7 +1,7 @@
 add_library(protofind_offline STATIC
   sources/labels.cpp sources/folder_source.cpp sources/http_source.cpp sources/model_server.cpp sources/fetch.cpp
   database/shapes.cpp database/kitchen.cpp database/make_database.cpp
-  align/kdtree.cpp align/cube_rotations.cpp align/alignment.cpp align/recovery.cpp align/morph.cpp align/surface_distance.cpp align/morph_models.cpp
+  align/kdtree.cpp align/cube_rotations.cpp align/alignment.cpp align/recovery.cpp align/morph.cpp align/orientation.cpp align/surface_distance.cpp align/morph_models.cpp
   select/d2.cpp select/histogram_distance.cpp select/kmeans.cpp select/selection.cpp select/bench_selection.cpp
   views/view_sampling.cpp views/edge_views.cpp views/build_views.cpp views/debug_views.cpp
   scenes/scene_renderer.cpp scenes/render_scenes.cpp eval/pose_metrics.cpp eval/evaluate.cpp

@@ -5,7 +5,10 @@
 //     threads, beside Open3D's point-to-point ICP from the same starts on the same points when
 //     Open3D is installed (bar: ours 2x faster at equal or better error);
 //  3. morph quality at eps = 0.5 over in-class pairs: Chamfer distance of the morph to source and
-//     destination as a share of source-to-destination (bar: each in [35%, 65%]), collapsed faces.
+//     destination as a share of source-to-destination (bar: each in [35%, 65%]), collapsed faces;
+//  4. morphs with known correspondences: a model against a copy of itself scaled about its centre,
+//     where the exact midway morph is known: how far ours is from it, and the Chamfer shares of
+//     both (the exact morph's own shares show what the band of section 3 asks of thin walls).
 //   bench_align [TRIALS] [morph]   ("morph": section 3 only; PROTOFIND_BENCH_VERBOSE=1 prints every pair)
 #include <tbb/global_control.h>
 
@@ -163,6 +166,26 @@ void MorphQuality(const std::vector<std::pair<std::string, std::vector<Mesh>>>& 
   std::printf("  pairs with both shares in [35%%, 65%%]: %d/%d; collapsed faces: %zu\n", in_band, total, collapsed);
 }
 
+void KnownCorrespondences(const std::vector<std::pair<std::string, std::vector<Mesh>>>& classes) {
+  std::printf("\n== 4. known correspondences: a model against its copy scaled by k about its centre (exact midway: scaled by (1 + k) / 2)\n");
+  std::printf("  %-12s %5s %12s %20s %20s %14s\n", "class", "k", "Chamfer", "exact morph shares", "our morph shares", "ours to exact");
+  for (const auto& [name, meshes] : classes) {
+    for (double k : {1.03, 1.06, 1.1, 1.2}) {
+      const Mesh& destination = meshes[0];
+      const Eigen::Vector3d centre = BoundingBox(destination).center();
+      Mesh source = destination, exact = destination;
+      for (auto& v : source.vertices) v = centre + k * (v - centre);
+      for (auto& v : exact.vertices) v = centre + 0.5 * (1 + k) * (v - centre);
+      const Mesh ours = MorphMeshes(source, destination, AlignmentResult{})[0].mesh;  // identity: already in place
+      const double between = ChamferDistance(source, destination, 50000);
+      std::printf("  %-12s %5.2f %9.2f mm %9.0f%% / %3.0f%% %9.0f%% / %3.0f%% %11.3f mm\n", name.c_str(), k, 1000 * between,
+                  100 * ChamferDistance(exact, source, 50000) / between, 100 * ChamferDistance(exact, destination, 50000) / between,
+                  100 * ChamferDistance(ours, source, 50000) / between, 100 * ChamferDistance(ours, destination, 50000) / between,
+                  1000 * ChamferDistance(ours, exact, 50000));
+    }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -200,5 +223,6 @@ int main(int argc, char** argv) {
     classes.emplace_back(kind, v);
   }
   MorphQuality(classes);
+  KnownCorrespondences(classes);
   return 0;
 }

@@ -59,8 +59,6 @@ struct AlignmentResult {
   nlohmann::json ToJson() const;
 };
 
-class KdTree;
-
 // Aligns the source points to the target points (both area-weighted samples). The answer does
 // not depend on the number of threads.
 AlignmentResult AlignPointSets(const std::vector<Eigen::Vector3d>& source, const std::vector<Eigen::Vector3d>& target,

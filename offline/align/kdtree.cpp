@@ -8,7 +8,8 @@
 
 namespace protofind {
 
-KdTree::KdTree(std::vector<Eigen::Vector3d> points, int leaf_size) : points_(std::move(points)), leaf_size_(std::max(1, leaf_size)) {
+template <int Dim>
+BasicKdTree<Dim>::BasicKdTree(std::vector<Point> points, int leaf_size) : points_(std::move(points)), leaf_size_(std::max(1, leaf_size)) {
   if (points_.size() >= std::numeric_limits<std::uint32_t>::max()) throw InputError("k-d tree: too many points");
   order_.resize(points_.size());
   std::iota(order_.begin(), order_.end(), 0u);
@@ -20,17 +21,18 @@ KdTree::KdTree(std::vector<Eigen::Vector3d> points, int leaf_size) : points_(std
   for (std::size_t i = 0; i < order_.size(); ++i) leaf_points_[i] = points_[order_[i]];
 }
 
-std::uint32_t KdTree::Build(std::uint32_t begin, std::uint32_t end, int depth) {
+template <int Dim>
+std::uint32_t BasicKdTree<Dim>::Build(std::uint32_t begin, std::uint32_t end, int depth) {
   const auto id = static_cast<std::uint32_t>(nodes_.size());
   nodes_.emplace_back();
   if (end - begin <= std::uint32_t(leaf_size_) || depth > 60) {
-    nodes_[id].axis = 3;
+    nodes_[id].axis = kLeaf;
     nodes_[id].begin = begin;
     nodes_[id].end = end;
     return id;
   }
   // Split the widest extent at the median.
-  Eigen::Vector3d lo = points_[order_[begin]], hi = lo;
+  Point lo = points_[order_[begin]], hi = lo;
   for (std::uint32_t i = begin; i < end; ++i) {
     lo = lo.cwiseMin(points_[order_[i]]);
     hi = hi.cwiseMax(points_[order_[i]]);
@@ -51,9 +53,10 @@ std::uint32_t KdTree::Build(std::uint32_t begin, std::uint32_t end, int depth) {
   return id;
 }
 
-void KdTree::Search(std::uint32_t id, const Eigen::Vector3d& q, Hit* best) const {
+template <int Dim>
+void BasicKdTree<Dim>::Search(std::uint32_t id, const Point& q, Hit* best) const {
   const Node& n = nodes_[id];
-  if (n.axis == 3) {
+  if (n.axis == kLeaf) {
     for (std::uint32_t i = n.begin; i < n.end; ++i) {
       const double d = (leaf_points_[i] - q).squaredNorm();
       const std::uint32_t index = order_[i];
@@ -73,7 +76,8 @@ void KdTree::Search(std::uint32_t id, const Eigen::Vector3d& q, Hit* best) const
   if (gap * gap <= best->squared_distance) Search(far_child, q, best);
 }
 
-KdTree::Hit KdTree::Nearest(const Eigen::Vector3d& query) const {
+template <int Dim>
+KdHit BasicKdTree<Dim>::Nearest(const Point& query) const {
   Hit best;
   best.index = std::numeric_limits<std::uint32_t>::max();
   best.squared_distance = std::numeric_limits<double>::infinity();
@@ -81,8 +85,9 @@ KdTree::Hit KdTree::Nearest(const Eigen::Vector3d& query) const {
   return best;
 }
 
-KdTree::Hit BruteForceNearest(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& query) {
-  KdTree::Hit best;
+template <int Dim>
+KdHit BruteForceNearest(const std::vector<Eigen::Matrix<double, Dim, 1>>& points, const Eigen::Matrix<double, Dim, 1>& query) {
+  KdHit best;
   best.index = std::numeric_limits<std::uint32_t>::max();
   best.squared_distance = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < points.size(); ++i) {
@@ -94,5 +99,10 @@ KdTree::Hit BruteForceNearest(const std::vector<Eigen::Vector3d>& points, const 
   }
   return best;
 }
+
+template class BasicKdTree<3>;
+template class BasicKdTree<6>;
+template KdHit BruteForceNearest<3>(const std::vector<Eigen::Vector3d>&, const Eigen::Vector3d&);
+template KdHit BruteForceNearest<6>(const std::vector<Vector6d>&, const Vector6d&);
 
 }  // namespace protofind

@@ -8,6 +8,7 @@
 #include "common/error.h"
 #include "common/sampling.h"
 #include "offline/align/kdtree.h"
+#include "offline/align/orientation.h"
 #include "offline/align/surface_distance.h"
 
 namespace protofind {
@@ -18,6 +19,7 @@ void MorphOptions::Check() const {
   for (double e : eps) {
     if (!(e >= 0.0 && e <= 1.0)) throw UsageError("--eps: " + std::to_string(e) + " is outside [0, 1]");
   }
+  if (!(normal_weight >= 0.0 && normal_weight < 1.0)) throw UsageError("normal_weight: must be in [0, 1)");
   if (destination_samples < 1000) throw UsageError("destination_samples: must be >= 1000");
   if (!(max_edge_ratio >= 0.0 && max_edge_ratio < 1.0)) throw UsageError("max_edge_ratio: must be in [0, 1)");
 }
@@ -65,15 +67,35 @@ std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, cons
   ValidateMesh(destination, "morph destination");
   Mesh aligned = source;
   for (auto& v : aligned.vertices) v = alignment.Apply(v);
+  // Which way each face faces out; a subdivided face's four children face as it did.
+  const bool oriented = options.normal_weight > 0;
+  std::vector<std::int8_t> source_signs = oriented ? OutwardSigns(aligned) : std::vector<std::int8_t>(aligned.faces.size(), 1);
+  const std::vector<std::int8_t> dst_signs = oriented ? OutwardSigns(destination) : std::vector<std::int8_t>(destination.faces.size(), 1);
   if (options.max_edge_ratio > 0) {
     const double limit = options.max_edge_ratio * BoundingBox(aligned).size().norm();
-    while (LongestEdge(aligned) > limit && aligned.faces.size() * 4 <= options.max_faces) aligned = Subdivide(aligned);
+    while (LongestEdge(aligned) > limit && aligned.faces.size() * 4 <= options.max_faces) {
+      aligned = Subdivide(aligned);
+      std::vector<std::int8_t> children(4 * source_signs.size());
+      for (std::size_t i = 0; i < children.size(); ++i) children[i] = source_signs[i / 4];
+      source_signs = std::move(children);
+    }
   }
   // Enough destination points that every vertex that owns some owns many: the mean of a few
   // random points would crumple the surface.
   const SurfaceSampler sampler(destination);
-  const KdTree tree(sampler.Sample(std::max(options.destination_samples, 16 * aligned.vertices.size()), options.seed));
-  const auto& dst = tree.points();
+  std::vector<std::uint32_t> dst_faces;
+  const std::vector<Eigen::Vector3d> dst = sampler.Sample(std::max(options.destination_samples, 16 * aligned.vertices.size()), options.seed, &dst_faces);
+  // Points and their outward normals, scaled, side by side: the nearest in this space is near
+  // and faces the same way.
+  const double lambda = options.normal_weight * BoundingBox(destination).size().norm();
+  auto joined = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& n) {
+    Vector6d x;
+    x << p, lambda * n;
+    return x;
+  };
+  std::vector<Vector6d> dst6(dst.size());
+  for (std::size_t i = 0; i < dst.size(); ++i) dst6[i] = joined(dst[i], double(dst_signs[dst_faces[i]]) * FaceNormal(destination, dst_faces[i]));
+  const KdTree6 tree(dst6);
   std::vector<std::vector<std::uint32_t>> neighbours(aligned.vertices.size());
   for (const auto& f : aligned.faces) {
     for (int k = 0; k < 3; ++k) {
@@ -93,9 +115,14 @@ std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, cons
   std::vector<double> count(warp.size());
   std::vector<std::uint32_t> owner(dst.size());
   std::vector<Eigen::Vector3d> d(warp.size()), next(warp.size());
+  Mesh warped = aligned;
+  std::vector<Vector6d> warp6(warp.size());
   for (int step = 0; step < options.warp_steps; ++step) {
-    const KdTree vertices(warp);
-    tbb::parallel_for(std::size_t(0), dst.size(), [&](std::size_t i) { owner[i] = vertices.Nearest(dst[i]).index; });
+    warped.vertices = warp;
+    const std::vector<Eigen::Vector3d> normals = VertexNormals(warped, &source_signs);
+    for (std::size_t i = 0; i < warp.size(); ++i) warp6[i] = joined(warp[i], normals[i]);
+    const KdTree6 vertices(warp6);
+    tbb::parallel_for(std::size_t(0), dst.size(), [&](std::size_t i) { owner[i] = vertices.Nearest(dst6[i]).index; });
     std::fill(target.begin(), target.end(), Eigen::Vector3d::Zero());
     std::fill(count.begin(), count.end(), 0.0);
     for (std::size_t i = 0; i < dst.size(); ++i) {  // sequential: the same sums for any thread count
@@ -103,7 +130,7 @@ std::vector<Morph> MorphMeshes(const Mesh& source, const Mesh& destination, cons
       count[owner[i]] += 1.0;
     }
     tbb::parallel_for(std::size_t(0), warp.size(), [&](std::size_t i) {
-      const Eigen::Vector3d t = count[i] > 0 ? Eigen::Vector3d(target[i] / count[i]) : dst[tree.Nearest(warp[i]).index];
+      const Eigen::Vector3d t = count[i] > 0 ? Eigen::Vector3d(target[i] / count[i]) : dst[tree.Nearest(warp6[i]).index];
       d[i] = t - warp[i];
     });
     // Correspondences of neighbouring vertices scatter (ownership of random points, thin

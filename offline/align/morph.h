@@ -6,7 +6,8 @@
 // destination (a few steps of smoothed two-way closest points, see MorphOptions::warp_steps): a
 // vertex goes toward the mean of the destination points that chose it as their closest vertex,
 // or, when none did, toward its own closest destination point, so that the morph also reaches
-// the parts of the destination that no vertex lies closest to.
+// the parts of the destination that no vertex lies closest to. "Closest" weighs which way the
+// surfaces face (MorphOptions::normal_weight), so that thin walls pair side with side.
 #include <vector>
 
 #include "common/mesh.h"
@@ -25,6 +26,12 @@ struct MorphOptions {
   int smoothing_rounds = 2;        // rounds of averaging each vertex's displacement with its neighbours'
   int warp_steps = 6;              // steps of the non-rigid warp onto the destination (1: one-shot
                                    // closest points; more let vertices slide into uncovered parts)
+  // Correspondences pair points that are near and face the same way: the distance is measured
+  // with the outward normals, times this share of the destination's diameter, beside the
+  // points (so that the inner wall of a cup pairs with the other's inner wall, not with its
+  // outer wall 3 mm away), parts wound inside out taken as facing out (see OutwardSigns).
+  // 0: nearest points only.
+  double normal_weight = 0.01;
   std::uint64_t seed = 1;
   void Check() const;                      // UsageError naming the field
 };
@@ -35,7 +42,8 @@ struct Morph {
   std::size_t collapsed_faces = 0;    // faces whose area fell under 1e-6 of their aligned area
 };
 
-// Splits every triangle into four at its edge midpoints (shared between neighbours).
+// Splits every triangle into four at its edge midpoints (shared between neighbours): face i
+// becomes faces 4i..4i+3, wound as it was.
 Mesh Subdivide(const Mesh& mesh);
 
 // One morph per eps. `alignment` maps source points into the destination's frame.

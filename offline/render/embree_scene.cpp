@@ -37,7 +37,8 @@ void EmbreeScene::Commit() {
   one_thread.execute([&] { rtcCommitScene(scene_); });
 }
 
-PrimaryHit CastRay(RTCScene scene, RTCIntersectContext* context, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction) {
+PrimaryHit CastRay(RTCScene scene, RTCIntersectContext* context, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+                   float tnear) {
   RTCRayHit rh{};
   rh.ray.org_x = float(origin.x());
   rh.ray.org_y = float(origin.y());
@@ -45,7 +46,7 @@ PrimaryHit CastRay(RTCScene scene, RTCIntersectContext* context, const Eigen::Ve
   rh.ray.dir_x = float(direction.x());
   rh.ray.dir_y = float(direction.y());
   rh.ray.dir_z = float(direction.z());
-  rh.ray.tnear = 0.f;
+  rh.ray.tnear = tnear;
   rh.ray.tfar = std::numeric_limits<float>::infinity();
   rh.ray.mask = 0xFFFFFFFFu;
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
@@ -58,6 +59,7 @@ PrimaryHit CastRay(RTCScene scene, RTCIntersectContext* context, const Eigen::Ve
   h.u = rh.hit.u;
   h.v = rh.hit.v;
   h.normal = Eigen::Vector3d(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+  h.distance = rh.ray.tfar;
   return h;
 }
 

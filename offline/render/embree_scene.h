@@ -35,9 +35,11 @@ struct PrimaryHit {
   unsigned geometry = 0, primitive = 0;
   float u = 0, v = 0;
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // geometric, not normalised
+  float distance = 0;                                // along the ray, in units of |direction|
 };
 
-// The first surface a ray meets (thread-safe; `context` per thread).
-PrimaryHit CastRay(RTCScene scene, RTCIntersectContext* context, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction);
+// The first surface a ray meets beyond `tnear` (thread-safe; `context` per thread).
+PrimaryHit CastRay(RTCScene scene, RTCIntersectContext* context, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+                   float tnear = 0.f);
 
 }  // namespace protofind

@@ -11,6 +11,7 @@
 #include "offline/align/cube_rotations.h"
 #include "offline/align/kdtree.h"
 #include "offline/align/morph.h"
+#include "offline/align/orientation.h"
 #include "offline/align/surface_distance.h"
 #include "offline/align/recovery.h"
 #include "offline/database/kitchen.h"
@@ -38,6 +39,27 @@ TEST(KdTree, EqualsBruteForceExactly) {
       ASSERT_EQ(a.index, b.index) << "seed " << seed << " query " << q;
       ASSERT_EQ(a.squared_distance, b.squared_distance) << "seed " << seed << " query " << q;
     }
+  }
+}
+
+TEST(KdTree, SixDimensionsEqualBruteForceExactly) {
+  Rng rng(4);
+  std::vector<Vector6d> pts;
+  for (int i = 0; i < 4000; ++i) {
+    Vector6d p;
+    for (int k = 0; k < 6; ++k) p[k] = k < 3 ? rng.Uniform(-1, 1) : 0.1 * std::round(rng.Uniform(-3, 3));  // ties in the last three
+    pts.push_back(p);
+  }
+  for (int i = 0; i < 100; ++i) pts.push_back(pts[rng.Below(pts.size())]);
+  const KdTree6 tree(pts, 6);
+  for (int q = 0; q < 2000; ++q) {
+    Vector6d query;
+    for (int k = 0; k < 6; ++k) query[k] = rng.Uniform(-1.2, 1.2);
+    if (q % 5 == 0) query = pts[rng.Below(pts.size())];
+    const auto a = tree.Nearest(query);
+    const auto b = BruteForceNearest(pts, query);
+    ASSERT_EQ(a.index, b.index) << "query " << q;
+    ASSERT_EQ(a.squared_distance, b.squared_distance) << "query " << q;
   }
 }
 
@@ -153,6 +175,67 @@ TEST(Morph, LiesBetweenSourceAndDestination) {
   EXPECT_THROW(MorphMeshes(a, b, al, bad), Error);
   bad.eps = {};
   EXPECT_THROW(MorphMeshes(a, b, al, bad), Error);
+}
+
+// The volume enclosed by a part, by its winding (positive when its faces face out).
+double SignedVolume(const Mesh& m, const std::vector<std::uint32_t>& part, std::uint32_t which, const std::vector<std::int8_t>* signs) {
+  double v = 0;
+  for (std::size_t i = 0; i < m.faces.size(); ++i) {
+    if (part[i] != which) continue;
+    const auto& f = m.faces[i];
+    v += (signs ? (*signs)[i] : 1) * m.vertices[f[0]].dot(m.vertices[f[1]].cross(m.vertices[f[2]])) / 6.0;
+  }
+  return v;
+}
+
+TEST(Orientation, PartsWoundInsideOutAreTakenAsFacingOut) {
+  // A mug and a cup side by side, every second part of them wound inside out.
+  Mesh m = Model("mug", 4);
+  Mesh cup = Model("cup", 4);
+  TransformMesh(Eigen::Affine3d(Eigen::Translation3d(0.3, 0.0, 0.0)), &cup);
+  AppendMesh(cup, &m);
+  std::size_t parts = 0;
+  const auto part = ConnectedParts(m, &parts);
+  ASSERT_GE(parts, 4u);
+  for (std::size_t i = 0; i < m.faces.size(); ++i) {
+    if (part[i] % 2 == 1) std::swap(m.faces[i][1], m.faces[i][2]);
+  }
+  const auto signs = OutwardSigns(m);
+  ASSERT_EQ(signs.size(), m.faces.size());
+  for (std::uint32_t p = 0; p < parts; ++p) {
+    const double as_wound = SignedVolume(m, part, p, nullptr), outward = SignedVolume(m, part, p, &signs);
+    if (std::abs(as_wound) < 1e-9) continue;  // an open part encloses nothing: no test of its sign
+    EXPECT_GT(outward, 0.0) << "part " << p << " of " << parts << " (" << as_wound << " m^3 as wound)";
+  }
+  // Vertex normals with the signs point away from the part's inside: at the mug's widest places
+  // across y (its handle is on +x) the wall's normals point along +-y.
+  const auto normals = VertexNormals(m, &signs);
+  const AxisBox box = BoundingBox(Model("mug", 4));
+  int outward = 0, total = 0;
+  for (std::size_t v = 0; v < m.vertices.size(); ++v) {
+    const Eigen::Vector3d& p = m.vertices[v];
+    if (p.x() > box.max.x() || std::abs(p.y()) < box.max.y() - 0.001) continue;
+    ++total;
+    outward += normals[v].y() * (p.y() > 0 ? 1 : -1) > 0.5;
+  }
+  ASSERT_GT(total, 4);
+  EXPECT_GE(outward, 0.9 * total);
+}
+
+TEST(Morph, AgainstAScaledCopyIsTheExactMidway) {
+  // Known correspondences: a thin-walled mug against itself scaled by 6% about its centre; the
+  // exact eps-0.5 morph is the copy scaled by 3%. The walls (3 mm) are thinner than the offset in
+  // places, so nearest points alone pair the inner wall of one with the outer wall of the other.
+  const Mesh destination = Model("mug", 5);
+  const Eigen::Vector3d centre = BoundingBox(destination).center();
+  Mesh source = destination, exact = destination;
+  for (auto& v : source.vertices) v = centre + 1.06 * (v - centre);
+  for (auto& v : exact.vertices) v = centre + 1.03 * (v - centre);
+  const double between = ChamferDistance(source, destination, 20000);
+  const auto ours = MorphMeshes(source, destination, AlignmentResult{});
+  ASSERT_EQ(ours.size(), 1u);
+  EXPECT_LT(ChamferDistance(ours[0].mesh, exact, 20000), 0.02 * between);
+  EXPECT_EQ(ours[0].collapsed_faces, 0u);
 }
 
 TEST(SurfaceDistance, EqualsTheClosestPointOverEveryTriangle) {
