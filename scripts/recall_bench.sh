@@ -1,15 +1,18 @@
 #!/usr/bin/env bash
-# Detection recall of match-online (issue 6's figure): a generated mug and the YCB mug (when
-# ../shared/data is there) at their true size on a table at 0.5-0.9 m among clutter (monocular:
+# Detection recall of match-online (issue 6's figure): generated kitchen models (by default a
+# mug, a teapot and a pitcher) and the YCB mug (when ../shared/data is there) at their true size on a table at 0.5-0.9 m among clutter (monocular:
 # the size is given), once unoccluded and once with an occluder hiding up to 25% of the target;
 # match-online with its defaults and with --up-turns, judged by eval at MSPD <= 10 px, with the
 # false positives per 100 frames.
-#   scripts/recall_bench.sh [OUT_DIR] [FRAMES]   (defaults: recall-bench-output 30)
+#   scripts/recall_bench.sh [OUT_DIR] [FRAMES] [CLASS...]   (defaults: recall-bench-output 30 mug teapot pitcher)
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${PROTOFIND_BUILD_DIR:-$root/build}
 out=${1:-$root/recall-bench-output}
 frames=${2:-30}
+shift $(( $# > 2 ? 2 : $# ))
+classes=("$@")
+[[ ${#classes[@]} -gt 0 ]] || classes=(mug teapot pitcher)
 "$root/scripts/build.sh" >/dev/null
 pf="$build/offline/protofind"
 mo="$build/online/match-online"
@@ -25,7 +28,7 @@ distance_min_m: 0.5
 distance_max_m: 0.9
 camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5, width: 640, height: 480}
 YAML
-mapfile -t models < <("$root/scripts/mug_models.sh" "$out")
+mapfile -t models < <("$root/scripts/bench_models.sh" "$out" "${classes[@]}")
 for model in "${models[@]}"; do
   name=$(basename "$model" .json)
   dir="$out/$name"

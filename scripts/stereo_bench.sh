@@ -29,7 +29,7 @@ YAML
 range 0.8 1.6 > "$out/scenes.yaml"
 # The monocular distance is the true one over the scale: the pack covers 0.8/1.25 - 1.6/0.8.
 range 0.64 2.0 > "$out/pack.yaml"
-mapfile -t models < <("$root/scripts/mug_models.sh" "$out")
+mapfile -t models < <("$root/scripts/bench_models.sh" "$out")
 for model in "${models[@]}"; do
   name=$(basename "$model" .json)
   dir="$out/$name"
