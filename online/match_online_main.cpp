@@ -53,7 +53,7 @@ struct Options {
   std::vector<int> obj_ids;
   int obj_id = 0;  // > 0: every model is this object
   bool refine = true;
-  bool up_turns = false;
+  bool up_turns = true;
   double min_refined_score = 0.6;
   bool track = false;
   bool side_by_side = false;
@@ -260,6 +260,10 @@ int Run(const Options& o) {
       // the ranking, the overlap test and the number of matches are applied after it.
       SearchOptions so = options;
       if (o.refine && so.num_matches > 0) so.num_matches *= 4;
+      // With the up-axis turns, a match refined into the wrong turn (the handle on the wrong
+      // side) scores low until it is turned: such matches are kept a little under
+      // --min-refined-score until then, and the threshold holds after the turns.
+      const double kept_score = o.up_turns ? 0.8 * o.min_refined_score : o.min_refined_score;
       const std::vector<Match> matches = Search(*packs[pi], pyramid, so);
       std::vector<std::optional<Found>> candidates(matches.size());
       tbb::parallel_for(std::size_t(0), matches.size(), [&](std::size_t i) {
@@ -275,7 +279,7 @@ int Run(const Options& o) {
           // The matched view's edge points pulled onto the full-resolution image edges, and the
           // score recomputed there; a match whose edges do not hold up is dropped.
           RefinedMatch rm = RefineMatch(*packs[pi], m, pyramid[0], packs[pi]->camera);
-          if (rm.pose.score < o.min_refined_score) return;
+          if (rm.pose.score < kept_score) return;
           fd.r = rm.pose;
           fd.points = std::move(rm.points);
           fd.refined_view = rm.view;
@@ -310,6 +314,10 @@ int Run(const Options& o) {
           fd.refined_view = rm.view;
           fd.points = std::move(rm.points);
         });
+        std::vector<Found> kept;
+        for (auto& fd : out)
+          if (fd.r.score >= o.min_refined_score) kept.push_back(std::move(fd));
+        out = std::move(kept);
       }
       for (auto& fd : out) {
         if (!stereo) continue;
@@ -518,9 +526,9 @@ int main(int argc, char** argv) {
               app.add_option("--min-refined-score", o->min_refined_score, "lowest score on the full image after refinement")
                   ->capture_default_str()
                   ->check(CLI::Range(0.0, 1.0));
-              app.add_flag("--up-turns", o->up_turns,
-                           "also try each kept detection turned about the model's up axis (+-8 to 45 deg) and keep the best refined one: "
-                           "the turn of a mug's handle (about 3 ms more per detection)");
+              app.add_flag("--up-turns,!--no-up-turns", o->up_turns,
+                           "try each kept detection turned about the model's up axis (+-8 to 48 deg) and keep the best refined one: "
+                           "the turn of a mug's handle (on by default; a few ms per detection)");
               app.add_flag("--track", o->track, "narrow each frame's search around the last frame's objects (about +-10%); the full range when lost");
               app.add_flag("--side-by-side", o->side_by_side, "each --input frame holds the left and the right image side by side (needs --stereo-calib)");
               app.add_option("--scene-id", o->scene_id, "scene_id written with the detections")->capture_default_str();

@@ -2,7 +2,7 @@
 # Detection recall of match-online (issue 6's figure): generated kitchen models (by default a
 # mug, a teapot and a pitcher) and the YCB mug (when ../shared/data is there) at their true size on a table at 0.5-0.9 m among clutter (monocular:
 # the size is given), once unoccluded and once with an occluder hiding up to 25% of the target;
-# match-online with its defaults and with --up-turns, judged by eval at MSPD <= 10 px, with the
+# match-online with its defaults and with --no-up-turns, judged by eval at MSPD <= 10 px, with the
 # false positives per 100 frames.
 #   scripts/recall_bench.sh [OUT_DIR] [FRAMES] [CLASS...]   (defaults: recall-bench-output 30 mug teapot pitcher)
 set -euo pipefail
@@ -38,7 +38,7 @@ for model in "${models[@]}"; do
     "$pf" --log-level warn render-scenes --models "$model" --pose-range "$out/range.yaml" --out "$set_dir" --frames "$frames" --seed 7 \
       --clutter 3 --occlusion "$occlusion" --scale-range 1 1 >/dev/null
     echo "== $name: $frames frames at 0.5-0.9 m, occluder hiding up to $occlusion of the target"
-    for flags in "" "--up-turns"; do
+    for flags in "" "--no-up-turns"; do
       "$mo" --log-level warn --packs "$dir/pack.h5" --calib "$set_dir/calibration/camera.yml" --input "$set_dir/test/000001/rgb" \
         --obj-id 1 $flags > "$set_dir/det$flags.jsonl"
       echo "match-online ${flags:-(defaults)}:"

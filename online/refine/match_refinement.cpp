@@ -1,5 +1,7 @@
 #include "online/refine/match_refinement.h"
 
+#include <tbb/parallel_for.h>
+
 #include <cmath>
 
 namespace protofind {
@@ -69,25 +71,27 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
                         const std::vector<double>& angles_rad, const RefineOptions& options) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
   const Eigen::Vector3d centre = views[std::size_t(r->view)].centre_m();
-  // Each turn refined briefly on a subset of its points; the best of them refined fully, then
-  // compared with the pose as it is.
-  RefineOptions brief = options;
-  brief.iterations = std::min(options.iterations, 3);
-  RefinedMatch best_turn;
-  best_turn.pose.score = -1;
-  for (double a : angles_rad) {
+  // Each turn refined on an even subset of its points (at most 240: the turns are compared with
+  // each other on it), with the full number of iterations: a turn whose start lies some pixels
+  // off (turned about the middle of the bounding box, not about the body) needs them before its
+  // score tells. The best of them is refined on all its points, then compared with the pose as
+  // it is.
+  std::vector<RefinedMatch> turns(angles_rad.size());
+  tbb::parallel_for(std::size_t(0), angles_rad.size(), [&](std::size_t i) {
     Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
     turn.translate(centre);
-    turn.rotate(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()));
+    turn.rotate(Eigen::AngleAxisd(angles_rad[i], Eigen::Vector3d::UnitZ()));
     turn.translate(-centre);
     const Eigen::Isometry3d start = r->pose.camera_from_object * turn;
-    RefinedMatch t;
+    RefinedMatch& t = turns[i];
     double roll = 0;
     t.view = NearestView(models, model, start, &roll);
     t.points = ViewEdgePoints(views[std::size_t(t.view)], roll);
-    // An even subset of at most 240 points for the brief refinement: the turns are compared
-    // with each other on it.
-    t.pose = RefinePose(EvenSubset(t.points, 240), level, k, start, brief);
+    t.pose = RefinePose(EvenSubset(t.points, 240), level, k, start, options);
+  });
+  RefinedMatch best_turn;
+  best_turn.pose.score = -1;
+  for (auto& t : turns) {  // in order: the first of equal scores, whatever the thread count
     if (t.pose.score > best_turn.pose.score) best_turn = std::move(t);
   }
   RefinedMatch best = *r;
@@ -102,7 +106,7 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
 const std::vector<double>& UpTurnAngles() {
   static const std::vector<double> turns = [] {
     std::vector<double> t;
-    for (double deg : {8.0, 16.0, 24.0, 32.0, 45.0}) {
+    for (double deg : {8.0, 16.0, 24.0, 32.0, 40.0, 48.0}) {
       t.push_back(-deg * M_PI / 180);
       t.push_back(deg * M_PI / 180);
     }

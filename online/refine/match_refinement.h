@@ -45,7 +45,7 @@ void RefineFromNearestViews(const SearchModels& models, int model, const Gradien
 void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                         const std::vector<double>& angles_rad, const RefineOptions& options = {});
 
-// The turns match-online's --up-turns tries: +-8, 16, 24, 32 and 45 degrees, in radians.
+// The turns match-online tries (unless --no-up-turns): +-8 to 48 degrees in steps of 8, in radians.
 const std::vector<double>& UpTurnAngles();
 
 }  // namespace protofind

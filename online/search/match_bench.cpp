@@ -126,7 +126,7 @@ int main(int argc, char** argv) {
     struct Stages {
       double pyramid = 0, search = 0, refine = 0;
     };
-    auto ours = [&](int threads, int* found, Stages* stages) {
+    auto ours = [&](int threads, bool turns, int* found, Stages* stages) {
       tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
       SearchOptions o;
       *found = 0;
@@ -143,7 +143,8 @@ int main(int argc, char** argv) {
         const auto matches = Search(models, pyramid, o);
         stages->search += Seconds(t);
         t = std::chrono::steady_clock::now();
-        // As match-online: every match refined, the best one refined again from its nearest views.
+        // As match-online: every match refined, the best one refined again from its nearest views
+        // and (unless --no-up-turns) tried turned about the up axis.
         std::vector<RefinedMatch> all(matches.size());
         tbb::parallel_for(std::size_t(0), matches.size(), [&](std::size_t i) { all[i] = RefineMatch(models, matches[i], pyramid[0], k); });
         RefinedMatch chosen;
@@ -155,6 +156,7 @@ int main(int argc, char** argv) {
         }
         if (best >= 0) {
           RefineFromNearestViews(models, 0, pyramid[0], k, &chosen);
+          if (turns) RefineTurnsAboutUp(models, 0, pyramid[0], k, &chosen, UpTurnAngles());
           at = k.Project(chosen.pose.camera_from_object * centre);
         }
         stages->refine += Seconds(t);
@@ -168,15 +170,19 @@ int main(int argc, char** argv) {
       for (int i = 0; i < repeat; ++i) best = std::min(best, pass());
       return best;
     };
-    int found1 = 0, found2 = 0;
-    Stages s1, s2;
+    int found1 = 0, found2 = 0, found_plain = 0;
+    Stages s1, s2, s_plain;
     const double t1 = fastest([&] {
       s1 = {};
-      return ours(1, &found1, &s1);
+      return ours(1, true, &found1, &s1);
     });
     const double t2 = fastest([&] {
       s2 = {};
-      return ours(2, &found2, &s2);
+      return ours(2, true, &found2, &s2);
+    });
+    const double t_plain = fastest([&] {
+      s_plain = {};
+      return ours(1, false, &found_plain, &s_plain);
     });
 
     // LINE-2D on one thread.
@@ -204,6 +210,8 @@ int main(int argc, char** argv) {
                 1000 * t_lm, found_lm / n);
     std::printf("match-online search + refinement, 1 thread: %.1f ms per frame, recall %.3f (%.1fx LINE-2D's speed)\n", 1000 * t1, found1 / n, t_lm / t1);
     std::printf("match-online search + refinement, 2 threads: %.1f ms per frame, recall %.3f (%.2fx one thread)\n", 1000 * t2, found2 / n, t1 / t2);
+    std::printf("match-online --no-up-turns, 1 thread: %.1f ms per frame, recall %.3f (%.1fx LINE-2D's speed; refinement %.1f ms)\n", 1000 * t_plain,
+                found_plain / n, t_lm / t_plain, 1000 * s_plain.refine / n);
     for (const auto& [threads, s] : {std::pair{1, s1}, std::pair{2, s2}}) {
       std::printf("  stages on %d thread%s, ms per frame: pyramid %.1f, search %.1f, refinement %.1f\n", threads, threads > 1 ? "s" : "",
                   1000 * s.pyramid / n, 1000 * s.search / n, 1000 * s.refine / n);

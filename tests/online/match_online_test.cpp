@@ -78,9 +78,26 @@ TEST(MatchOnline, FindsRenderedObjectsAndWritesJsonLinesBopAndOverlays) {
     EXPECT_EQ(j["label"], "pitcher");
     EXPECT_EQ(j["R"].size(), 9u);
     EXPECT_GT(j["t_m"][2].get<double>(), 0.3);
+    // Matches a little under --min-refined-score (0.6) go on to the up-axis turns; the
+    // threshold holds after them.
+    EXPECT_GE(j["score"].get<double>(), 0.6) << line;
     lines++;
   }
   EXPECT_GE(lines, 3) << r.output;
+  // Without the turns: the same threshold, and the flag is accepted.
+  const auto plain = testing::RunCommand(d.Args((d.dir / "pack.h5").string(), (d.dir / "bop/calibration/camera.yml").string(), images) +
+                                         " --no-up-turns");
+  ASSERT_EQ(plain.exit_code, 0) << plain.output;
+  std::istringstream plain_in(plain.output);
+  int plain_lines = 0;
+  while (std::getline(plain_in, line)) {
+    if (line.empty() || line[0] != '{') continue;
+    const auto j = nlohmann::json::parse(line);
+    if (j["type"] != "detection") continue;
+    EXPECT_GE(j["score"].get<double>(), 0.6) << line;
+    plain_lines++;
+  }
+  EXPECT_GE(plain_lines, 1) << plain.output;
   EXPECT_TRUE(fs::exists(d.dir / "overlay/000000_overlay.png"));
   const auto e = testing::RunCommand(d.pf + "eval --gt " + (d.dir / "bop").string() + " --detections " + (d.dir / "det.csv").string() + " --json " +
                                      (d.dir / "eval.json").string());
