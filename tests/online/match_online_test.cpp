@@ -325,5 +325,22 @@ TEST(MatchOnline, TrackingNarrowsTheSearchAndASignalEndsTheLoopWithASummary) {
   EXPECT_TRUE(fs::exists(d.dir / "stopped.csv"));
 }
 
+TEST(MatchOnline, SameDetectionsOnOneAndTwoThreads) {
+  Data& d = Shared();
+  const std::string args =
+      d.Args((d.dir / "pack.h5").string(), (d.dir / "bop/calibration/camera.yml").string(), (d.dir / "bop/test/000001/rgb").string());
+  auto detections = [&](int threads) {
+    const auto r = testing::RunCommand(args + " --threads " + std::to_string(threads));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    auto lines = Lines(r.output, "detection");
+    for (auto& j : lines) j.erase("time_s");
+    return lines;
+  };
+  const auto one = detections(1), two = detections(2);
+  ASSERT_FALSE(one.empty());
+  ASSERT_EQ(one.size(), two.size());
+  for (std::size_t i = 0; i < one.size(); ++i) EXPECT_EQ(one[i], two[i]) << "detection " << i;
+}
+
 }  // namespace
 }  // namespace protofind
