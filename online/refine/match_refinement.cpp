@@ -67,27 +67,94 @@ void RefineFromNearestViews(const SearchModels& models, int model, const Gradien
   }
 }
 
+namespace {
+
+// The pose moved sideways (across the line of sight, at the object's depth) to where `points`
+// fit the image's edge directions best, within `reach_px`: coarse steps of 4 px, then single
+// pixels around the best. The fit is the mean |cos| between each point's edge normal and the
+// image gradient under it, as in the search. Moves under 3 px are not made.
+Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const GradientLevel& level, const CameraIntrinsics& k,
+                                const Eigen::Isometry3d& pose, int reach_px) {
+  struct Projected {
+    float x, y, nx, ny;
+  };
+  std::vector<Projected> pts;
+  pts.reserve(points.size());
+  for (const auto& p : points) {
+    const Eigen::Vector3d c = pose * p.point_m;
+    if (c.z() <= 1e-6) continue;
+    const Eigen::Vector2d u = k.Project(c);
+    pts.push_back({float(u.x()), float(u.y()), float(std::cos(p.normal_rad)), float(std::sin(p.normal_rad))});
+  }
+  if (pts.empty()) return pose;
+  const int w = level.direction.cols, h = level.direction.rows;
+  auto fit = [&](int dx, int dy) {
+    double sum = 0;
+    for (const auto& p : pts) {
+      const int x = int(std::lround(p.x)) + dx, y = int(std::lround(p.y)) + dy;
+      if (x < 0 || y < 0 || x >= w || y >= h) continue;
+      const float* g = level.direction.ptr<float>(y) + 2 * x;
+      sum += std::abs(p.nx * g[0] + p.ny * g[1]);
+    }
+    return sum;
+  };
+  int bx = 0, by = 0;
+  double best = fit(0, 0);
+  for (int dy = -reach_px; dy <= reach_px; dy += 4)
+    for (int dx = -reach_px; dx <= reach_px; dx += 4) {
+      const double v = fit(dx, dy);
+      if (v > best) {
+        best = v;
+        bx = dx;
+        by = dy;
+      }
+    }
+  const int cx = bx, cy = by;
+  for (int dy = -2; dy <= 2; ++dy)
+    for (int dx = -2; dx <= 2; ++dx) {
+      const double v = fit(cx + dx, cy + dy);
+      if (v > best) {
+        best = v;
+        bx = cx + dx;
+        by = cy + dy;
+      }
+    }
+  // Moves of a pixel or two are the refinement's to make (it does them sub-pixel).
+  if (std::max(std::abs(bx), std::abs(by)) < 3) return pose;
+  Eigen::Isometry3d moved = pose;
+  const double z = pose.translation().z();
+  moved.translation() += Eigen::Vector3d(bx * z / k.fx, by * z / k.fy, 0.0);
+  return moved;
+}
+
+constexpr int kTurnReachPx = 12;  // how far PlaceSideways looks for a turned pose
+
+}  // namespace
+
 void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                         const std::vector<double>& angles_rad, const RefineOptions& options) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
   const Eigen::Vector3d centre = views[std::size_t(r->view)].centre_m();
-  // Each turn refined on an even subset of its points (at most 240: the turns are compared with
-  // each other on it), with the full number of iterations: a turn whose start lies some pixels
-  // off (turned about the middle of the bounding box, not about the body) needs them before its
-  // score tells. The best of them is refined on all its points, then compared with the pose as
-  // it is.
+  // Each turn placed sideways where its edges fit best (the turn is about the middle of the
+  // bounding box, which a handle pulls off the body's axis, so a turned body lands beside the
+  // image's), then refined on an even subset of its points (at most 240: the turns are compared
+  // with each other on it) with the full number of iterations: a start some pixels off needs
+  // them before its score tells. The best of them is refined on all its points, then compared
+  // with the pose as it is.
   std::vector<RefinedMatch> turns(angles_rad.size());
   tbb::parallel_for(std::size_t(0), angles_rad.size(), [&](std::size_t i) {
     Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
     turn.translate(centre);
     turn.rotate(Eigen::AngleAxisd(angles_rad[i], Eigen::Vector3d::UnitZ()));
     turn.translate(-centre);
-    const Eigen::Isometry3d start = r->pose.camera_from_object * turn;
+    const Eigen::Isometry3d turned = r->pose.camera_from_object * turn;
     RefinedMatch& t = turns[i];
     double roll = 0;
-    t.view = NearestView(models, model, start, &roll);
+    t.view = NearestView(models, model, turned, &roll);
     t.points = ViewEdgePoints(views[std::size_t(t.view)], roll);
-    t.pose = RefinePose(EvenSubset(t.points, 240), level, k, start, options);
+    const std::vector<EdgePoint> subset = EvenSubset(t.points, 240);
+    const Eigen::Isometry3d start = PlaceSideways(subset, level, k, turned, kTurnReachPx);
+    t.pose = RefinePose(subset, level, k, start, options);
   });
   RefinedMatch best_turn;
   best_turn.pose.score = -1;
