@@ -261,9 +261,9 @@ int Run(const Options& o) {
       SearchOptions so = options;
       if (o.refine && so.num_matches > 0) so.num_matches *= 4;
       // With the up-axis turns, a match refined into the wrong turn (the handle on the wrong
-      // side) scores low until it is turned (pitchers: under 0.48 refined, 0.65 turned): such matches
-      // are kept down to half of --min-refined-score until then, and the threshold holds after
-      // the turns.
+      // side) scores low until it is turned (pitchers: under 0.48 refined, 0.65 turned): such
+      // matches are kept down to half of --min-refined-score until then, and the threshold
+      // holds after the turns.
       const double kept_score = o.up_turns ? 0.5 * o.min_refined_score : o.min_refined_score;
       const std::vector<Match> matches = Search(*packs[pi], pyramid, so);
       std::vector<std::optional<Found>> candidates(matches.size());
