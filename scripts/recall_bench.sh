@@ -17,17 +17,7 @@ classes=("$@")
 pf="$build/offline/protofind"
 mo="$build/online/match-online"
 mkdir -p "$out"
-cat > "$out/range.yaml" <<'YAML'
-longitude_min_deg: -60
-longitude_max_deg: 60
-latitude_min_deg: 20
-latitude_max_deg: 50
-roll_min_deg: -5
-roll_max_deg: 5
-distance_min_m: 0.5
-distance_max_m: 0.9
-camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5, width: 640, height: 480}
-YAML
+"$root/scripts/pose_range.sh" 0.5 0.9 > "$out/range.yaml"
 mapfile -t models < <("$root/scripts/bench_models.sh" "$out" "${classes[@]}")
 for model in "${models[@]}"; do
   name=$(basename "$model" .json)

@@ -13,22 +13,9 @@ baseline=${3:-0.06}
 pf="$build/offline/protofind"
 mo="$build/online/match-online"
 mkdir -p "$out"
-range() {  # distance min, max
-  cat <<YAML
-longitude_min_deg: -60
-longitude_max_deg: 60
-latitude_min_deg: 20
-latitude_max_deg: 50
-roll_min_deg: -5
-roll_max_deg: 5
-distance_min_m: $1
-distance_max_m: $2
-camera: {fx: 525, fy: 525, cx: 319.5, cy: 239.5, width: 640, height: 480}
-YAML
-}
-range 0.8 1.6 > "$out/scenes.yaml"
+"$root/scripts/pose_range.sh" 0.8 1.6 > "$out/scenes.yaml"
 # The monocular distance is the true one over the scale: the pack covers 0.8/1.25 - 1.6/0.8.
-range 0.64 2.0 > "$out/pack.yaml"
+"$root/scripts/pose_range.sh" 0.64 2.0 > "$out/pack.yaml"
 mapfile -t models < <("$root/scripts/bench_models.sh" "$out")
 for model in "${models[@]}"; do
   name=$(basename "$model" .json)
