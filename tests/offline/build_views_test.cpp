@@ -124,7 +124,7 @@ TEST(BuildViews, ShardsMergeToTheBytesOfOneBuild) {
   EXPECT_EQ(ReadFileBytes(f.dir / "single.h5"), ReadFileBytes(f.dir / "merged.h5"));
 
   // A parts folder of other options is refused, not mixed in.
-  f.options.edges.crease_deg = 45;
+  f.options.edges.crease_deg += 15;
   EXPECT_THROW(BuildViews(f.options, "test"), Error);
 }
 

@@ -301,10 +301,12 @@ TEST(MatchOnline, TrackingNarrowsTheSearchAndASignalEndsTheLoopWithASummary) {
   int tracked = 0;
   for (const auto& j : dets) tracked += j["tracked"].get<bool>();
   EXPECT_GE(tracked, 18) << "detections found by the narrowed search\n" << frames[1].dump() << "\n" << frames[2].dump();
-  // The narrowed search finds the same pose as the full one, and is faster.
+  // The narrowed search finds the same pose as the full one (after refinement: the two searches
+  // may place different views a few pixels apart), and is faster.
   const auto full = Lines(testing::RunCommand(args + " --threads 1").output, "detection");
   ASSERT_FALSE(full.empty());
-  EXPECT_NEAR(dets.back()["x_px"].get<double>(), full.back()["x_px"].get<double>(), 2.0);
+  EXPECT_NEAR(dets.back()["t_m"][0].get<double>(), full.back()["t_m"][0].get<double>(), 0.003);
+  EXPECT_NEAR(dets.back()["t_m"][1].get<double>(), full.back()["t_m"][1].get<double>(), 0.003);
   EXPECT_NEAR(dets.back()["t_m"][2].get<double>(), full.back()["t_m"][2].get<double>(), 0.02);
   const auto summary = Lines(r.output, "summary");
   ASSERT_EQ(summary.size(), 1u);
