@@ -17,10 +17,10 @@
 namespace protofind {
 
 struct EdgeViewOptions {
-  // Faces meeting at this angle or more make an edge, [0, 180]. 45: the facets of a low-poly
-  // curved surface meet at 30-40 degrees, model artifacts that a camera sees faintly or not at
-  // all; a box's or a rim's edges (90) stay.
-  double crease_deg = 45.0;
+  // Faces meeting at this angle or more make an edge, [0, 180]. The facets of a low-poly curved
+  // surface meet at 30-40 degrees (model artifacts a camera sees faintly or not at all): 45
+  // suits such models, and costs the finely meshed ones rotation accuracy (README, View packs).
+  double crease_deg = 30.0;
   double sample_step_px = 1.0;  // spacing of samples along a projected edge, pixels
   bool ray_packets = true;      // cast visibility rays 16 at a time (same answers, faster)
   bool cull_back_faces = true;  // on closed, orientable parts, skip edges whose faces both turn away
