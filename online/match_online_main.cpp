@@ -68,9 +68,9 @@ nlohmann::json RowMajor(const Eigen::Matrix3d& r) {
 struct Found {
   std::size_t pack = 0;
   Match m;
-  RefinedPose r;
-  std::vector<EdgePoint> points;  // the view's edge points that gave the pose
-  int refined_view = 0;           // their view (the search's, or one nearer to the refined pose)
+  // The pose (the search's, or refined), the view whose edge points gave it (the search's, or
+  // one nearer to the refined pose) and those points.
+  RefinedMatch rm;
   StereoScale sc;
   std::optional<RefinedPose> right_mono;
   bool tracked = false;  // found by the narrowed (tracking) search
@@ -273,19 +273,16 @@ int Run(const Options& o) {
         fd.pack = pi;
         fd.m = m;
         fd.tracked = tracked;
-        fd.r.camera_from_object = m.camera_from_object;
-        fd.r.score = m.score;
-        fd.refined_view = m.view;
+        fd.rm.pose.camera_from_object = m.camera_from_object;
+        fd.rm.pose.score = m.score;
+        fd.rm.view = m.view;
         if (o.refine) {
           // The matched view's edge points pulled onto the full-resolution image edges, and the
           // score recomputed there; a match whose edges do not hold up is dropped.
-          RefinedMatch rm = RefineMatch(*packs[pi], m, pyramid[0], packs[pi]->camera);
-          if (rm.pose.score < kept_score) return;
-          fd.r = rm.pose;
-          fd.points = std::move(rm.points);
-          fd.refined_view = rm.view;
+          fd.rm = RefineMatch(*packs[pi], m, pyramid[0], packs[pi]->camera);
+          if (fd.rm.pose.score < kept_score) return;
         } else {
-          fd.points = MatchEdgePoints(*packs[pi], m);
+          fd.rm.points = MatchEdgePoints(*packs[pi], m);
         }
         candidates[i] = std::move(fd);
       });
@@ -293,7 +290,7 @@ int Run(const Options& o) {
       for (auto& c : candidates)
         if (c) refined.push_back(std::move(*c));
       std::stable_sort(refined.begin(), refined.end(), [](const Found& a, const Found& b) {
-        return a.m.model != b.m.model ? a.m.model < b.m.model : a.r.score > b.r.score;
+        return a.m.model != b.m.model ? a.m.model < b.m.model : a.rm.pose.score > b.rm.pose.score;
       });
       std::vector<Found> out;
       std::map<int, int> per_model;
@@ -308,26 +305,22 @@ int Run(const Options& o) {
       if (o.refine) {
         tbb::parallel_for(std::size_t(0), out.size(), [&](std::size_t i) {
           Found& fd = out[i];
-          RefinedMatch rm{fd.r, fd.refined_view, std::move(fd.points)};
-          RefineFromNearestViews(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &rm);
-          if (o.up_turns) RefineTurnsAboutUp(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &rm, UpTurnAngles());
-          fd.r = rm.pose;
-          fd.refined_view = rm.view;
-          fd.points = std::move(rm.points);
+          RefineFromNearestViews(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &fd.rm);
+          if (o.up_turns) RefineTurnsAboutUp(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &fd.rm, UpTurnAngles());
         });
         std::vector<Found> kept;
         for (auto& fd : out)
-          if (fd.r.score >= o.min_refined_score) kept.push_back(std::move(fd));
+          if (fd.rm.pose.score >= o.min_refined_score) kept.push_back(std::move(fd));
         out = std::move(kept);
       }
       for (auto& fd : out) {
         if (!stereo) continue;
-        const std::vector<EdgePoint>& points = fd.points;
-        fd.sc = MeasureStereoScale(points, fd.r.camera_from_object, stereo_frame, calib->camera, stereo->baseline_m);
+        const std::vector<EdgePoint>& points = fd.rm.points;
+        fd.sc = MeasureStereoScale(points, fd.rm.pose.camera_from_object, stereo_frame, calib->camera, stereo->baseline_m);
         if (fd.sc.ok) {
           // The monocular pose from the right image: the left one moved by the baseline (at the
           // model's size, so by b / s) and refined on the right image's edges.
-          Eigen::Isometry3d from = fd.r.camera_from_object;
+          Eigen::Isometry3d from = fd.rm.pose.camera_from_object;
           from.translation().x() -= stereo->baseline_m / fd.sc.scale;
           fd.right_mono = RefinePose(points, stereo_frame.right, calib->camera, from);
         }
@@ -352,7 +345,7 @@ int Run(const Options& o) {
     for (std::size_t fi = 0; fi < found.size(); ++fi) {
       const std::size_t pi = found[fi].pack;
       const Match& m = found[fi].m;
-      const RefinedPose& rp = found[fi].r;
+      const RefinedPose& rp = found[fi].rm.pose;
       const StereoScale& sc = found[fi].sc;
       const auto& model = packs[pi]->models[std::size_t(m.model)];
       const int global = first_model[pi] + m.model;
@@ -426,10 +419,10 @@ int Run(const Options& o) {
       ObjectDetection od;
       od.model = first_model[pi] + m.model;
       od.label = packs[pi]->models[std::size_t(m.model)].label;
-      od.score = found[fi].r.score;
+      od.score = found[fi].rm.pose.score;
       od.box = m.box;
       od.metric = found[fi].sc.ok;
-      od.t_m = Eigen::Vector3d((od.metric ? found[fi].sc.camera_from_object : found[fi].r.camera_from_object).translation());
+      od.t_m = Eigen::Vector3d((od.metric ? found[fi].sc.camera_from_object : found[fi].rm.pose.camera_from_object).translation());
       objects.push_back(od);
     }
     const BeliefResult belief = GroupHypotheses(objects, model_labels, calib->camera.fx);
@@ -471,7 +464,7 @@ int Run(const Options& o) {
           t.box = t.valid ? (t.box | fd.m.box) : fd.m.box;
           t.valid = true;
           Match last = fd.m;
-          last.camera_from_object = fd.r.camera_from_object;
+          last.camera_from_object = fd.rm.pose.camera_from_object;
           t.last[fd.m.model] = last;
         }
       }
