@@ -3,7 +3,10 @@
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 
+#include <algorithm>
 #include <cmath>
+
+#include <tbb/parallel_for.h>
 
 namespace protofind {
 namespace {
@@ -34,6 +37,24 @@ double EdgeStrength(const GradientLevel& g, int x, int y, const Eigen::Vector2d&
   return g.magnitude.at<float>(y, x);
 }
 
+// One iteration's normal equations over a run of points.
+struct Normal {
+  Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+  double sum_w = 0, sum_we2 = 0;
+  int used = 0;
+  void Add(const Normal& o) {
+    h += o.h;
+    b += o.b;
+    sum_w += o.sum_w;
+    sum_we2 += o.sum_we2;
+    used += o.used;
+  }
+};
+
+// Points per block of the refinement's sums (a block is one task).
+constexpr std::size_t kBlock = 128;
+
 }  // namespace
 
 RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Isometry3d& start,
@@ -58,52 +79,68 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
   Eigen::Matrix<double, 6, 6> last_h = Eigen::Matrix<double, 6, 6>::Identity();
   double last_sigma2 = 1;
   for (int it = 0; it < o.iterations; ++it) {
-    Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
-    double sum_w = 0, sum_we2 = 0;
-    int used = 0;
-    for (const auto& p : prepared) {
-      Eigen::Vector3d c;
-      Eigen::Vector2d u, n;
-      if (!ProjectEdge(k, pose, p, &c, &u, &n)) continue;
-      // The nearest compatible edge along the normal (a local maximum of the gradient
-      // magnitude), then sub-pixel: the strongest edge in range may be another one.
-      double best = 0;
-      int best_t = 0;
-      const int r = int(std::ceil(range));
-      auto strength = [&](int t) {
-        return EdgeStrength(level, int(std::lround(u.x() + t * n.x())), int(std::lround(u.y() + t * n.y())), n, o.min_cos);
-      };
-      for (int step = 0; step <= 2 * r && best <= 0; ++step) {
-        const int t = (step % 2 == 0) ? step / 2 : -(step + 1) / 2;
-        const double s = strength(t);
-        if (s > 0 && s >= strength(t - 1) && s >= strength(t + 1)) {
-          best = s;
-          best_t = t;
+    // The points' contributions summed in fixed blocks, the blocks in parallel and added in
+    // order: the same sums whatever the thread count.
+    const int r = int(std::ceil(range));
+    const double c_t = o.tukey_px * std::max(1.0, range / 3);
+    const std::size_t blocks = (prepared.size() + kBlock - 1) / kBlock;
+    std::vector<Normal> partial(blocks);
+    auto accumulate = [&](std::size_t block) {
+      Normal& acc = partial[block];
+      const std::size_t end = std::min(prepared.size(), (block + 1) * kBlock);
+      for (std::size_t i = block * kBlock; i < end; ++i) {
+        const Prepared& p = prepared[i];
+        Eigen::Vector3d c;
+        Eigen::Vector2d u, n;
+        if (!ProjectEdge(k, pose, p, &c, &u, &n)) continue;
+        // The nearest compatible edge along the normal (a local maximum of the gradient
+        // magnitude), then sub-pixel: the strongest edge in range may be another one.
+        double best = 0;
+        int best_t = 0;
+        auto strength = [&](int t) {
+          return EdgeStrength(level, int(std::lround(u.x() + t * n.x())), int(std::lround(u.y() + t * n.y())), n, o.min_cos);
+        };
+        for (int step = 0; step <= 2 * r && best <= 0; ++step) {
+          const int t = (step % 2 == 0) ? step / 2 : -(step + 1) / 2;
+          const double s = strength(t);
+          if (s > 0 && s >= strength(t - 1) && s >= strength(t + 1)) {
+            best = s;
+            best_t = t;
+          }
         }
+        if (best <= 0) continue;
+        const double sm = EdgeStrength(level, int(std::lround(u.x() + (best_t - 1) * n.x())), int(std::lround(u.y() + (best_t - 1) * n.y())), n, 0);
+        const double sp = EdgeStrength(level, int(std::lround(u.x() + (best_t + 1) * n.x())), int(std::lround(u.y() + (best_t + 1) * n.y())), n, 0);
+        double offset = 0;
+        const double denom = sm - 2 * best + sp;
+        if (denom < 0) offset = std::clamp(0.5 * (sm - sp) / denom, -0.5, 0.5);
+        const double e = -(best_t + offset);  // residual: projection minus edge, along n
+        if (std::abs(e) > c_t) continue;
+        const double w = std::pow(1 - (e / c_t) * (e / c_t), 2);
+        Eigen::Matrix<double, 2, 3> du;
+        du << k.fx / c.z(), 0, -k.fx * c.x() / (c.z() * c.z()), 0, k.fy / c.z(), -k.fy * c.y() / (c.z() * c.z());
+        Eigen::Matrix<double, 3, 6> dx;
+        dx.leftCols<3>() << 0, c.z(), -c.y(), -c.z(), 0, c.x(), c.y(), -c.x(), 0;  // d(w x c)/dw = -[c]x
+        dx.rightCols<3>() = Eigen::Matrix3d::Identity();
+        const Eigen::Matrix<double, 1, 6> jr = n.transpose() * du * dx;
+        acc.h += w * jr.transpose() * jr;
+        acc.b += w * jr.transpose() * e;
+        acc.sum_w += w;
+        acc.sum_we2 += w * e * e;
+        acc.used++;
       }
-      if (best <= 0) continue;
-      const double sm = EdgeStrength(level, int(std::lround(u.x() + (best_t - 1) * n.x())), int(std::lround(u.y() + (best_t - 1) * n.y())), n, 0);
-      const double sp = EdgeStrength(level, int(std::lround(u.x() + (best_t + 1) * n.x())), int(std::lround(u.y() + (best_t + 1) * n.y())), n, 0);
-      double offset = 0;
-      const double denom = sm - 2 * best + sp;
-      if (denom < 0) offset = std::clamp(0.5 * (sm - sp) / denom, -0.5, 0.5);
-      const double e = -(best_t + offset);  // residual: projection minus edge, along n
-      const double c_t = o.tukey_px * std::max(1.0, range / 3);
-      if (std::abs(e) > c_t) continue;
-      const double w = std::pow(1 - (e / c_t) * (e / c_t), 2);
-      Eigen::Matrix<double, 2, 3> du;
-      du << k.fx / c.z(), 0, -k.fx * c.x() / (c.z() * c.z()), 0, k.fy / c.z(), -k.fy * c.y() / (c.z() * c.z());
-      Eigen::Matrix<double, 3, 6> dx;
-      dx.leftCols<3>() << 0, c.z(), -c.y(), -c.z(), 0, c.x(), c.y(), -c.x(), 0;  // d(w x c)/dw = -[c]x
-      dx.rightCols<3>() = Eigen::Matrix3d::Identity();
-      const Eigen::Matrix<double, 1, 6> jr = n.transpose() * du * dx;
-      h += w * jr.transpose() * jr;
-      b += w * jr.transpose() * e;
-      sum_w += w;
-      sum_we2 += w * e * e;
-      used++;
+    };
+    if (blocks > 1) {
+      tbb::parallel_for(std::size_t(0), blocks, accumulate);
+    } else if (blocks == 1) {
+      accumulate(0);
     }
+    Normal total;
+    for (const Normal& part : partial) total.Add(part);
+    const Eigen::Matrix<double, 6, 6>& h = total.h;
+    const Eigen::Matrix<double, 6, 1>& b = total.b;
+    const double sum_w = total.sum_w, sum_we2 = total.sum_we2;
+    const int used = total.used;
     if (used < 6) break;
     // A touch of damping: the distance is weakly held by edges alone.
     Eigen::Matrix<double, 6, 6> damped = h;

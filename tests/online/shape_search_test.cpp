@@ -191,6 +191,14 @@ TEST(PoseRefinement, PullsPerturbedPosesOntoTheImageEdges) {
       start.prerotate(Eigen::AngleAxisd(0.4 * M_PI / 180, axis));
       start.pretranslate(Eigen::Vector3d(rng.Uniform(-1.5e-3, 1.5e-3), rng.Uniform(-1.5e-3, 1.5e-3), rng.Uniform(-3e-3, 3e-3)));
       const RefinedPose r = RefinePose(points, pyramid[0], f.range.camera, start);
+      // Its sums run in blocks of points in parallel: the same pose to the bit on one thread.
+      if (trial == 0) {
+        ASSERT_GT(points.size(), 128u) << "the view should have points for more than one block";
+        tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+        const RefinedPose serial = RefinePose(points, pyramid[0], f.range.camera, start);
+        EXPECT_TRUE(serial.camera_from_object.matrix() == r.camera_from_object.matrix()) << "view " << v;
+        EXPECT_EQ(serial.score, r.score);
+      }
       // What edges alone pin down: where the model's edges fall in the image. (Out-of-plane
       // rotation and distance are weakly held by a single view's edges; see the issue notes.)
       const double before = Reprojection(points, f.range.camera, start, truth);
