@@ -109,6 +109,8 @@ void AddBuildViewsFlags(CLI::App& app, BuildViewsOptions* o) {
   app.add_option("--max-views-per-level", o->max_views_per_level, "a model needing more views on its finest level is left out")->capture_default_str();
   app.add_option("--pixel-step", o->sampling.pixel_step, "edge displacement between neighbouring views at their level, pixels")->capture_default_str();
   app.add_option("--crease-deg", o->edges.crease_deg, "faces meeting at this angle or more make an edge")->capture_default_str()->check(CLI::Range(0.0, 180.0));
+  app.add_flag("!--keep-facets", o->edges.skip_facets,
+               "keep creases at --crease-deg even where a model's bends cluster at facets just above it (by default its crease angle is raised above them)");
   app.add_option("--sample-step", o->edges.sample_step_px, "spacing of edge samples, pixels")->capture_default_str();
   app.add_option("--block-views", o->block_views, "views per work unit (the checkpoint and shard grain)")->capture_default_str();
   app.add_option("--parts-dir", o->parts_dir, "folder of finished units (default: <out>.parts)");

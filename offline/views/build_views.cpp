@@ -78,7 +78,8 @@ std::string BuildViewsOptions::ContentJson() const {
     ar(cereal::make_nvp("format_version", format_version), cereal::make_nvp("levels", levels),
        cereal::make_nvp("finest_level", finest_level), cereal::make_nvp("max_views_per_level", max_views_per_level),
        cereal::make_nvp("block_views", block_views), cereal::make_nvp("pixel_step", sampling.pixel_step),
-       cereal::make_nvp("crease_deg", edges.crease_deg), cereal::make_nvp("sample_step_px", edges.sample_step_px));
+       cereal::make_nvp("crease_deg", edges.crease_deg), cereal::make_nvp("sample_step_px", edges.sample_step_px),
+       cereal::make_nvp("skip_facets", edges.skip_facets));
   }
   return os.str();
 }
@@ -467,6 +468,7 @@ BuildViewsOptions OptionsFromPlanJson(const nlohmann::json& j) {
   o.sampling.pixel_step = b.at("pixel_step");
   o.edges.crease_deg = b.at("crease_deg");
   o.edges.sample_step_px = b.at("sample_step_px");
+  o.edges.skip_facets = b.value("skip_facets", true);
   return o;
 }
 
@@ -553,6 +555,10 @@ BuildViewsSummary BuildViews(const BuildViewsOptions& options, const std::string
       continue;
     }
     const EdgeViewRenderer renderer(lm->centred, options.edges);
+    if (renderer.crease_deg() != options.edges.crease_deg) {
+      PF_LOG_INFO("{}: its faces bend at the facets of a curved surface; creases from {:.0f} deg for it instead of {:.0f} (--keep-facets keeps those)", m.name,
+                  renderer.crease_deg(), options.edges.crease_deg);
+    }
     const auto levels = SampleViews(plan.range, m.radius, SamplingFor(options, m.finest_level));
     for (const Unit* u : todo) {
       UnitData d;

@@ -66,6 +66,7 @@ struct EdgeViewRenderer::Impl {
   EmbreeScene embree;
   RTCScene scene = nullptr;
   double slack_m = 0;
+  double crease_deg = 0;  // the one used
 
   std::uint32_t Opposite(std::int64_t face, const Edge& e) const {
     for (auto v : mesh.faces[std::size_t(face)]) {
@@ -102,13 +103,11 @@ EdgeViewRenderer::EdgeViewRenderer(const Mesh& mesh, const EdgeViewOptions& opti
       }
     }
   }
-  const double cos_crease = std::cos(options.crease_deg * M_PI / 180.0);
+  // Each two-face edge's bend (0 where the faces continue flat, 180 where they fold back).
+  std::vector<double> unfolds(m.edges.size(), -2), bend_two_face, length_two_face;  // -2: boundary
   for (std::size_t i = 0; i < m.edges.size(); ++i) {
     Edge& e = m.edges[i];
-    if (e.f2 < 0 || uses[i] > 2) {
-      e.crease = true;  // boundary or non-manifold: always an edge
-      continue;
-    }
+    if (e.f2 < 0 || uses[i] > 2) continue;
     // The angle between the faces, orientation-free (winding is not trusted).
     const Eigen::Vector3d a = m.mesh.vertices[e.a];
     const Eigen::Vector3d edge_dir = (m.mesh.vertices[e.b] - a).normalized();
@@ -119,7 +118,15 @@ EdgeViewRenderer::EdgeViewRenderer(const Mesh& mesh, const EdgeViewOptions& opti
     const Eigen::Vector3d d1 = (p1 - p1.dot(edge_dir) * edge_dir).normalized();
     const Eigen::Vector3d d2 = (p2 - p2.dot(edge_dir) * edge_dir).normalized();
     const double unfold = -d1.dot(d2);  // 1 when flat, -1 when folded back onto itself
-    e.crease = unfold < cos_crease;
+    unfolds[i] = unfold;
+    bend_two_face.push_back(std::acos(std::clamp(unfold, -1.0, 1.0)) * 180.0 / M_PI);
+    length_two_face.push_back((m.mesh.vertices[e.b] - a).norm());
+  }
+  m.crease_deg = options.skip_facets ? FacetAwareCreaseDeg(bend_two_face, length_two_face, options.crease_deg) : options.crease_deg;
+  const double cos_crease = std::cos(m.crease_deg * M_PI / 180.0);
+  for (std::size_t i = 0; i < m.edges.size(); ++i) {
+    // Boundary or non-manifold edges are always edges.
+    m.edges[i].crease = unfolds[i] < -1.5 || unfolds[i] < cos_crease;
   }
 
   // Orientation: faces joined by two-face edges form components; a component whose every edge
@@ -210,6 +217,35 @@ EdgeViewRenderer::EdgeViewRenderer(const Mesh& mesh, const EdgeViewOptions& opti
 }
 
 EdgeViewRenderer::~EdgeViewRenderer() = default;
+
+double EdgeViewRenderer::crease_deg() const { return impl_->crease_deg; }
+
+double FacetAwareCreaseDeg(const std::vector<double>& bend_deg, const std::vector<double>& length, double base_deg) {
+  // Edge length per whole degree of bend.
+  std::array<double, 181> per_degree{};
+  double total = 0;
+  for (std::size_t i = 0; i < bend_deg.size(); ++i) {
+    per_degree[std::size_t(std::clamp(int(bend_deg[i]), 0, 180))] += length[i];
+    total += length[i];
+  }
+  if (!(total > 0)) return base_deg;
+  auto share = [&](int lo, int hi) {  // of [lo, hi) degrees
+    double s = 0;
+    for (int d = std::max(0, lo); d < std::min(181, hi); ++d) s += per_degree[std::size_t(d)];
+    return s / total;
+  };
+  constexpr double kMaxDeg = 50;  // facets bend less; a hexagonal prism's 60-degree edges are real
+  double best = 0, crease = base_deg;
+  // Bands that reach above the base angle (those wholly under it are no creases anyway).
+  for (int b = std::max(0, int(std::floor(base_deg)) - 9); b + 12 <= kMaxDeg; ++b) {
+    const double band = share(b, b + 10);
+    if (band >= 0.10 && band >= 4 * share(b - 10, b) && band >= 4 * share(b + 10, b + 20) && band > best) {
+      best = band;
+      crease = std::max(base_deg, double(b + 12));
+    }
+  }
+  return crease;
+}
 
 std::size_t EdgeViewRenderer::crease_edges() const {
   std::size_t n = 0;

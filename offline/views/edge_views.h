@@ -21,6 +21,10 @@ struct EdgeViewOptions {
   // surface meet at 30-40 degrees (model artifacts a camera sees faintly or not at all): 45
   // suits such models, and costs the finely meshed ones rotation accuracy (README, View packs).
   double crease_deg = 30.0;
+  // Facets: when a model's bends cluster just above crease_deg (a 10-degree band holding at least
+  // a tenth of the edge length, four times as much as the bands below and above it: the facets
+  // of a low-poly curved surface), its crease angle is raised above the cluster, to at most 50.
+  bool skip_facets = true;
   double sample_step_px = 1.0;  // spacing of samples along a projected edge, pixels
   bool ray_packets = true;      // cast visibility rays 16 at a time (same answers, faster)
   bool cull_back_faces = true;  // on closed, orientable parts, skip edges whose faces both turn away
@@ -59,11 +63,19 @@ class EdgeViewRenderer {
   bool Visible(const Eigen::Vector3d& point, const Eigen::Vector3d& camera_centre) const;
 
   std::size_t crease_edges() const;
+  // The crease angle used for this model: options.crease_deg, or above its facets (skip_facets).
+  double crease_deg() const;
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// The crease angle for a model whose two-face edges bend by `bend_deg` (lengths `length`):
+// `base_deg`, or when a 10-degree band [b, b + 10) reaching above it holds at least 10% of the
+// edge length and four times the bands on either side, b + 12 for the lowest such b of the
+// largest band (3 degrees above the cluster's top), at most 50.
+double FacetAwareCreaseDeg(const std::vector<double>& bend_deg, const std::vector<double>& length, double base_deg);
 
 // Visibility by testing every triangle (Moller-Trumbore); for tests of the accelerated one.
 bool VisibleBruteForce(const Mesh& mesh, const Eigen::Vector3d& point, const Eigen::Vector3d& camera_centre);

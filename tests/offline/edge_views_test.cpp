@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 
 #include "common/error.h"
@@ -76,10 +77,22 @@ TEST(EdgeViews, CreaseThresholdAndSilhouettes) {
   const Mesh cylinder = shapes::Lathe(profile, 12);
   EdgeViewOptions strict;
   strict.crease_deg = 29.0;
+  strict.skip_facets = false;
   EdgeViewOptions loose;
   loose.crease_deg = 31.0;
   EXPECT_EQ(EdgeViewRenderer(cylinder, strict).crease_edges(), 12u + 24u) << "sides and rims";
   EXPECT_EQ(EdgeViewRenderer(cylinder, loose).crease_edges(), 24u) << "rims only";
+  // Its sides are the facets of a curved surface: by default (skip_facets) the crease angle
+  // rises above them, from 29 as from 30.
+  strict.skip_facets = true;
+  const EdgeViewRenderer facets(cylinder, strict);
+  EXPECT_EQ(facets.crease_edges(), 24u) << "rims only";
+  EXPECT_GT(facets.crease_deg(), 30.0);
+  EXPECT_LT(facets.crease_deg(), 45.0);
+  // Finely divided (64 sides, 5.6 degrees) the sides are no creases at any setting, and a box's
+  // 90-degree edges are real: neither moves the crease angle.
+  EXPECT_EQ(EdgeViewRenderer(shapes::Lathe(profile, 64)).crease_deg(), 30.0);
+  EXPECT_EQ(EdgeViewRenderer(shapes::Box({0, 0, 0}, {0.1, 0.2, 0.3})).crease_deg(), 30.0);
   // A smooth sphere has no creases; what shows is its contour.
   const Mesh sphere = shapes::Ellipsoid({0, 0, 0}, 0.05, 0.05, 0.05, 48, 24);
   const EdgeViewRenderer r(sphere);
@@ -92,6 +105,31 @@ TEST(EdgeViews, CreaseThresholdAndSilhouettes) {
     EXPECT_NEAR((f.pixel - Eigen::Vector2f(320, 240)).norm(), 50.3f, 3.0f);
   }
   EXPECT_THROW(EdgeViewRenderer(sphere, EdgeViewOptions{200, 1, true}), Error);
+}
+
+TEST(EdgeViews, FacetAwareCreaseAngleRisesOnlyAboveAClusterOfBends) {
+  // Bends (degrees) with their edge lengths.
+  auto crease = [](const std::vector<std::pair<double, double>>& bends, double base) {
+    std::vector<double> deg, len;
+    for (const auto& [d, l] : bends) {
+      deg.push_back(d);
+      len.push_back(l);
+    }
+    return FacetAwareCreaseDeg(deg, len, base);
+  };
+  // Facets at 34-36 degrees, a fifth of the length; flat and 90-degree edges besides: 3 degrees
+  // above the cluster's top.
+  EXPECT_DOUBLE_EQ(crease({{0, 5}, {34, 1}, {36, 1}, {90, 2}}, 30), 39.0);
+  // A finely meshed scan: bends thinning out from flat (the YCB mug's kind): no cluster.
+  std::vector<std::pair<double, double>> scan;
+  for (int d = 0; d <= 90; ++d) scan.push_back({d + 0.5, std::exp(-d / 10.0)});
+  EXPECT_EQ(crease(scan, 30), 30.0);
+  // A cluster wholly under the base angle is left alone, and too small a one (under a tenth).
+  EXPECT_EQ(crease({{0, 5}, {20, 3}, {90, 2}}, 30), 30.0);
+  EXPECT_EQ(crease({{0, 20}, {35, 1}, {90, 2}}, 30), 30.0);
+  // Bends of 55 degrees are real edges (a hexagonal prism's are 60); nothing to go by: the base.
+  EXPECT_EQ(crease({{0, 5}, {55, 3}, {90, 2}}, 30), 30.0);
+  EXPECT_EQ(crease({}, 30), 30.0);
 }
 
 TEST(EdgeViews, RayPacketsGiveTheSameFeatures) {
