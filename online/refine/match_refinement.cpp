@@ -131,8 +131,11 @@ constexpr int kTurnReachPx = 12;  // how far PlaceSideways looks for a turned po
 
 }  // namespace
 
-void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
-                        const std::vector<double>& angles_rad, const RefineOptions& options) {
+namespace {
+
+// One round of RefineTurnsAboutUp: the angle of the turn that replaced `r`, or 0 when none did.
+double TurnRound(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
+               const std::vector<double>& angles_rad, const RefineOptions& options) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
   const Eigen::Vector3d centre = views[std::size_t(r->view)].centre_m();
   // Each turn placed sideways where its edges fit best (the turn is about the middle of the
@@ -158,16 +161,44 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
   });
   RefinedMatch best_turn;
   best_turn.pose.score = -1;
-  for (auto& t : turns) {  // in order: the first of equal scores, whatever the thread count
-    if (t.pose.score > best_turn.pose.score) best_turn = std::move(t);
+  double angle = 0;
+  for (std::size_t i = 0; i < turns.size(); ++i) {  // in order: the first of equal scores, whatever the thread count
+    if (turns[i].pose.score > best_turn.pose.score) {
+      best_turn = std::move(turns[i]);
+      angle = angles_rad[i];
+    }
   }
-  RefinedMatch best = *r;
-  if (best_turn.pose.score > 0) {
-    best_turn.pose = RefinePose(best_turn.points, level, k, best_turn.pose.camera_from_object, options);
-    RefineFromNearestViews(models, model, level, k, &best_turn, options);
-    if (best_turn.pose.score > best.pose.score) best = std::move(best_turn);
+  if (best_turn.pose.score <= 0 || angle == 0) return 0;  // nothing, or no turn (the control) won
+  best_turn.pose = RefinePose(best_turn.points, level, k, best_turn.pose.camera_from_object, options);
+  RefineFromNearestViews(models, model, level, k, &best_turn, options);
+  if (!(best_turn.pose.score > r->pose.score)) return 0;
+  *r = std::move(best_turn);
+  return angle;
+}
+
+}  // namespace
+
+void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
+                        const std::vector<double>& angles_rad, const RefineOptions& options, int max_rounds) {
+  // Each round may move the pose sideways by up to kTurnReachPx; together they may not: a
+  // model that fits nowhere here would walk round by round onto whatever fits it better nearby.
+  const Eigen::Vector3d centre = models.models[std::size_t(model)].levels.front().views[std::size_t(r->view)].centre_m();
+  const Eigen::Vector2d anchor = k.Project(r->pose.camera_from_object * centre);
+  // After the first round, the turns are raced against no turn at all (the pose as it is, placed
+  // and refined the same way): a later round counts only where turning, not one more refinement
+  // of the same pose, wins (repeated refinements creep up on a model that belongs elsewhere, and
+  // a turn of a body of revolution is no turn).
+  std::vector<double> with_control = {0.0};
+  with_control.insert(with_control.end(), angles_rad.begin(), angles_rad.end());
+  for (int round = 0; round < max_rounds; ++round) {
+    RefinedMatch before = *r;
+    const double won = TurnRound(models, model, level, k, r, round == 0 ? angles_rad : with_control, options);
+    if (won == 0) break;
+    if ((k.Project(r->pose.camera_from_object * centre) - anchor).norm() > 2 * kTurnReachPx) {
+      *r = std::move(before);
+      break;
+    }
   }
-  *r = std::move(best);
 }
 
 const std::vector<double>& UpTurnAngles() {

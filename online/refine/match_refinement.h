@@ -39,11 +39,15 @@ void RefineFromNearestViews(const SearchModels& models, int model, const Gradien
 
 // The pose turned about the object's up axis (z of the model, through the centre its views look
 // at) by each of `angles_rad`, each refined from the view nearest to it; the best-scoring one
-// replaces `r` if it scores higher. Table-top objects turn about that axis, and the parts that
-// tell the turn (a mug's handle) are few of the edge points: a local refinement does not move
-// them across, and the score of a turned pose tells.
+// replaces `r` if it scores higher; then again from there, up to `max_rounds` rounds while a turn
+// wins (an object whose body repeats every few tens of degrees, a faceted pitcher, can sit a turn
+// or two off). From the second round on, no turn races the turns and must lose, and the rounds
+// together move the object at most two reaches (24 px) across the image. Table-top objects turn
+// about that axis, and the parts that tell the turn (a mug's handle) are few of the edge points: a
+// local refinement does not move them across, and the score of a turned pose tells.
+constexpr int kTurnRounds = 5;
 void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
-                        const std::vector<double>& angles_rad, const RefineOptions& options = {});
+                        const std::vector<double>& angles_rad, const RefineOptions& options = {}, int max_rounds = kTurnRounds);
 
 // The turns match-online tries (unless --no-up-turns): +-8 to 48 degrees in steps of 8, in radians.
 const std::vector<double>& UpTurnAngles();

@@ -224,27 +224,35 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
   auto angle_deg = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
     return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / M_PI;
   };
-  for (std::size_t v : {finest.views.size() / 4, finest.views.size() / 2}) {
-    const Eigen::Isometry3d truth = finest.views[v].camera_from_object;
-    const auto pyramid = BuildGradientPyramid(f.Frame(truth), {1, 10.f});
-    // The teapot turned by 20 degrees about its up axis, through the centre the views look at.
-    const Eigen::Vector3d centre = truth.inverse() * Eigen::Vector3d(0, 0, finest.views[v].distance_m);
-    Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
-    turn.translate(centre);
-    turn.rotate(Eigen::AngleAxisd(20 * M_PI / 180, Eigen::Vector3d::UnitZ()));
-    turn.translate(-centre);
-    const Eigen::Isometry3d start = truth * turn;
-    RefinedMatch r;
-    double roll = 0;
-    r.view = NearestView(models, 0, start, &roll);
-    r.points = ViewEdgePoints(finest.views[std::size_t(r.view)], roll);
-    r.pose = RefinePose(r.points, pyramid[0], f.range.camera, start);
-    const double local = angle_deg(r.pose.camera_from_object, truth);
-    RefineTurnsAboutUp(models, 0, pyramid[0], f.range.camera, &r, UpTurnAngles());
-    const double turned = angle_deg(r.pose.camera_from_object, truth);
-    EXPECT_GT(local, 8.0) << "view " << v << ": the local refinement alone should stay far off";
-    EXPECT_LT(turned, 4.0) << "view " << v << ": " << local << " -> " << turned << " deg";
-  }
+  // 20 degrees: one round of turns; 80: beyond the largest turn (48), so rounds from where the
+  // first one leads.
+  for (const double deg : {20.0, 80.0})
+    for (std::size_t v : {finest.views.size() / 4, finest.views.size() / 2}) {
+      const Eigen::Isometry3d truth = finest.views[v].camera_from_object;
+      const auto pyramid = BuildGradientPyramid(f.Frame(truth), {1, 10.f});
+      // The teapot turned about its up axis, through the centre the views look at.
+      const Eigen::Vector3d centre = truth.inverse() * Eigen::Vector3d(0, 0, finest.views[v].distance_m);
+      Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+      turn.translate(centre);
+      turn.rotate(Eigen::AngleAxisd(deg * M_PI / 180, Eigen::Vector3d::UnitZ()));
+      turn.translate(-centre);
+      const Eigen::Isometry3d start = truth * turn;
+      RefinedMatch r;
+      double roll = 0;
+      r.view = NearestView(models, 0, start, &roll);
+      r.points = ViewEdgePoints(finest.views[std::size_t(r.view)], roll);
+      r.pose = RefinePose(r.points, pyramid[0], f.range.camera, start);
+      const double local = angle_deg(r.pose.camera_from_object, truth);
+      EXPECT_GT(local, 8.0) << "view " << v << ", " << deg << " deg: the local refinement alone should stay far off";
+      if (deg > 48) {
+        RefinedMatch one_round = r;
+        RefineTurnsAboutUp(models, 0, pyramid[0], f.range.camera, &one_round, UpTurnAngles(), {}, 1);
+        EXPECT_GT(angle_deg(one_round.pose.camera_from_object, truth), 8.0) << "view " << v << ": one round cannot turn " << deg << " deg";
+      }
+      RefineTurnsAboutUp(models, 0, pyramid[0], f.range.camera, &r, UpTurnAngles());
+      const double turned = angle_deg(r.pose.camera_from_object, truth);
+      EXPECT_LT(turned, 4.0) << "view " << v << ", " << deg << " deg: " << local << " -> " << turned << " deg";
+    }
 }
 
 }  // namespace
