@@ -103,7 +103,8 @@ EdgeViewRenderer::EdgeViewRenderer(const Mesh& mesh, const EdgeViewOptions& opti
       }
     }
   }
-  // Each two-face edge's bend (0 where the faces continue flat, 180 where they fold back).
+  // Each two-face edge's unfold (1 where the faces continue flat, -1 where they fold back) and
+  // its bend in degrees, with its length, for the facet test.
   std::vector<double> unfolds(m.edges.size(), -2), bend_two_face, length_two_face;  // -2: boundary
   for (std::size_t i = 0; i < m.edges.size(); ++i) {
     Edge& e = m.edges[i];

@@ -129,11 +129,8 @@ Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const Grad
 
 constexpr int kTurnReachPx = 12;  // how far PlaceSideways looks for a turned pose
 
-}  // namespace
-
-namespace {
-
-// One round of RefineTurnsAboutUp: the angle of the turn that replaced `r`, or 0 when none did.
+// One round of RefineTurnsAboutUp: the angle of the turn that replaced `r`, or 0 when none did
+// (an angle of 0 among `angles_rad` is the control: no turn, which replaces nothing).
 double TurnRound(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                const std::vector<double>& angles_rad, const RefineOptions& options) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
@@ -180,8 +177,9 @@ double TurnRound(const SearchModels& models, int model, const GradientLevel& lev
 
 void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                         const std::vector<double>& angles_rad, const RefineOptions& options, int max_rounds) {
-  // Each round may move the pose sideways by up to kTurnReachPx; together they may not: a
-  // model that fits nowhere here would walk round by round onto whatever fits it better nearby.
+  // Each round may move the pose sideways by up to kTurnReachPx, all of them together by twice
+  // that: a model that fits nowhere here would walk round by round onto whatever fits it better
+  // nearby.
   const Eigen::Vector3d centre = models.models[std::size_t(model)].levels.front().views[std::size_t(r->view)].centre_m();
   const Eigen::Vector2d anchor = k.Project(r->pose.camera_from_object * centre);
   // After the first round, the turns are raced against no turn at all (the pose as it is, placed
