@@ -12,6 +12,7 @@
 #include "formats/mesh_io.h"
 #include "formats/view_pack.h"
 #include "offline/database/kitchen.h"
+#include "offline/database/shapes.h"
 #include "test_util.h"
 
 namespace protofind {
@@ -95,6 +96,33 @@ TEST(BuildViews, PackIsTheSameForAnyThreadCountAndRun) {
   EXPECT_NE(pack.build_options_json.find("\"crease_deg\""), std::string::npos);
   EXPECT_NE(VerifyViewPack(f.dir / "one.h5").find("sound"), std::string::npos);
   EXPECT_NE(DescribeViewPack(f.dir / "one.h5").find("level 3:"), std::string::npos);
+}
+
+// A ten-sided cup (its sides meet at 36 degrees, the facets of a coarse round body): by default
+// its crease angle rises above them and the views leave the facet edges out; --keep-facets keeps
+// them. The pack records which.
+TEST(BuildViews, FacetEdgesAreLeftOutUnlessKept) {
+  Fixture f;
+  EnsureDirectory(f.dir / "facets");
+  WriteMesh(f.dir / "facets/cup.ply", shapes::Lathe({{0, 0}, {0.04, 0}, {0.04, 0.1}, {0, 0.1}}, 10));
+  const nlohmann::json manifest = {{"format", "protofind-models"},
+                                   {"format_version", 1},
+                                   {"label", "cup"},
+                                   {"models", {{{"uid", "c"}, {"name", "cup"}, {"file", "cup.ply"}, {"units", "m"}, {"up_axis", "+z"}}}}};
+  WriteFileAtomic(f.dir / "facets/manifest.json", manifest.dump());
+  f.options.models = f.dir / "facets/manifest.json";
+  std::size_t features[2] = {0, 0};
+  for (const bool skip : {true, false}) {
+    f.options.edges.skip_facets = skip;
+    f.options.out = f.dir / (skip ? "skip.h5" : "keep.h5");
+    BuildViews(f.options, "test");
+    const ViewPack pack = ReadViewPack(f.options.out);
+    ASSERT_EQ(pack.models.size(), 1u);
+    features[skip ? 0 : 1] = pack.models[0].levels[0].features.size();
+    EXPECT_EQ(nlohmann::json::parse(pack.build_options_json).at("skip_facets").get<bool>(), skip) << pack.build_options_json;
+  }
+  EXPECT_LT(features[0], features[1]) << "the facet edges are left out by default";
+  EXPECT_GT(features[0], features[1] / 3) << "the contours and rims stay";
 }
 
 TEST(BuildViews, ShardsMergeToTheBytesOfOneBuild) {
