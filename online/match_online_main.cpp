@@ -305,8 +305,7 @@ int Run(const Options& o) {
       if (o.refine) {
         tbb::parallel_for(std::size_t(0), out.size(), [&](std::size_t i) {
           Found& fd = out[i];
-          RefineFromNearestViews(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &fd.rm);
-          if (o.up_turns) RefineTurnsAboutUp(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &fd.rm, UpTurnAngles());
+          RefineKeptMatch(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &fd.rm, o.up_turns);
         });
         std::vector<Found> kept;
         for (auto& fd : out)

@@ -17,9 +17,9 @@
 namespace protofind {
 
 struct EdgeViewOptions {
-  // Faces meeting at this angle or more make an edge, [0, 180]. The facets of a low-poly curved
-  // surface meet at 30-40 degrees (model artifacts a camera sees faintly or not at all): 45
-  // suits such models, and costs the finely meshed ones rotation accuracy (README, View packs).
+  // Faces meeting at this angle or more make an edge, [0, 180]. (One angle of 45 for every model
+  // would drop the facets below too, but cost finely meshed models rotation accuracy: README,
+  // View packs.)
   double crease_deg = 30.0;
   // Facets: when a model's bends cluster just above crease_deg (a 10-degree band holding at least
   // a tenth of the edge length, four times as much as the bands below and above it: the facets

@@ -129,9 +129,9 @@ Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const Grad
 
 constexpr int kTurnReachPx = 12;  // how far PlaceSideways looks for a turned pose
 
-// One round of RefineTurnsAboutUp: the angle of the turn that replaced `r`, or 0 when none did
-// (an angle of 0 among `angles_rad` is the control: no turn, which replaces nothing).
-double TurnRound(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
+// One round of RefineTurnsAboutUp: whether a turn replaced `r` (an angle of 0 among `angles_rad`
+// is the control: no turn, which replaces nothing).
+bool TurnRound(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                const std::vector<double>& angles_rad, const RefineOptions& options) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
   const Eigen::Vector3d centre = views[std::size_t(r->view)].centre_m();
@@ -156,21 +156,17 @@ double TurnRound(const SearchModels& models, int model, const GradientLevel& lev
     const Eigen::Isometry3d start = PlaceSideways(subset, level, k, turned, kTurnReachPx);
     t.pose = RefinePose(subset, level, k, start, options);
   });
-  RefinedMatch best_turn;
-  best_turn.pose.score = -1;
-  double angle = 0;
-  for (std::size_t i = 0; i < turns.size(); ++i) {  // in order: the first of equal scores, whatever the thread count
-    if (turns[i].pose.score > best_turn.pose.score) {
-      best_turn = std::move(turns[i]);
-      angle = angles_rad[i];
-    }
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < turns.size(); ++i) {  // in order: the first of equal scores, whatever the thread count
+    if (turns[i].pose.score > turns[best].pose.score) best = i;
   }
-  if (best_turn.pose.score <= 0 || angle == 0) return 0;  // nothing, or no turn (the control) won
+  if (turns.empty() || turns[best].pose.score <= 0 || angles_rad[best] == 0) return false;  // nothing, or no turn (the control) won
+  RefinedMatch& best_turn = turns[best];
   best_turn.pose = RefinePose(best_turn.points, level, k, best_turn.pose.camera_from_object, options);
   RefineFromNearestViews(models, model, level, k, &best_turn, options);
-  if (!(best_turn.pose.score > r->pose.score)) return 0;
+  if (!(best_turn.pose.score > r->pose.score)) return false;
   *r = std::move(best_turn);
-  return angle;
+  return true;
 }
 
 }  // namespace
@@ -190,13 +186,17 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
   with_control.insert(with_control.end(), angles_rad.begin(), angles_rad.end());
   for (int round = 0; round < max_rounds; ++round) {
     RefinedMatch before = *r;
-    const double won = TurnRound(models, model, level, k, r, round == 0 ? angles_rad : with_control, options);
-    if (won == 0) break;
+    if (!TurnRound(models, model, level, k, r, round == 0 ? angles_rad : with_control, options)) break;
     if ((k.Project(r->pose.camera_from_object * centre) - anchor).norm() > 2 * kTurnReachPx) {
       *r = std::move(before);
       break;
     }
   }
+}
+
+void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns) {
+  RefineFromNearestViews(models, model, level, k, r);
+  if (up_turns) RefineTurnsAboutUp(models, model, level, k, r, UpTurnAngles());
 }
 
 const std::vector<double>& UpTurnAngles() {

@@ -52,4 +52,8 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
 // The turns match-online tries (unless --no-up-turns): +-8 to 48 degrees in steps of 8, in radians.
 const std::vector<double>& UpTurnAngles();
 
+// What a detection that match-online keeps goes through after RefineMatch (bench_match times the
+// same): RefineFromNearestViews, then with `up_turns` RefineTurnsAboutUp over UpTurnAngles.
+void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns);
+
 }  // namespace protofind

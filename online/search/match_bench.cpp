@@ -155,8 +155,7 @@ int main(int argc, char** argv) {
           }
         }
         if (best >= 0) {
-          RefineFromNearestViews(models, 0, pyramid[0], k, &chosen);
-          if (turns) RefineTurnsAboutUp(models, 0, pyramid[0], k, &chosen, UpTurnAngles());
+          RefineKeptMatch(models, 0, pyramid[0], k, &chosen, turns);
           at = k.Project(chosen.pose.camera_from_object * centre);
         }
         stages->refine += Seconds(t);

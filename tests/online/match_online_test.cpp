@@ -62,6 +62,19 @@ Data& Shared() {
   return d;
 }
 
+// Every JSON line of a match-online run, by its type.
+std::vector<nlohmann::json> Lines(const std::string& output, const std::string& type) {
+  std::vector<nlohmann::json> out;
+  std::istringstream in(output);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] != '{') continue;
+    auto j = nlohmann::json::parse(line);
+    if (j["type"] == type) out.push_back(std::move(j));
+  }
+  return out;
+}
+
 TEST(MatchOnline, FindsRenderedObjectsAndWritesJsonLinesBopAndOverlays) {
   Data& d = Shared();
   const std::string images = (d.dir / "bop/test/000001/rgb").string();
@@ -88,16 +101,9 @@ TEST(MatchOnline, FindsRenderedObjectsAndWritesJsonLinesBopAndOverlays) {
   const auto plain = testing::RunCommand(d.Args((d.dir / "pack.h5").string(), (d.dir / "bop/calibration/camera.yml").string(), images) +
                                          " --no-up-turns");
   ASSERT_EQ(plain.exit_code, 0) << plain.output;
-  std::istringstream plain_in(plain.output);
-  int plain_lines = 0;
-  while (std::getline(plain_in, line)) {
-    if (line.empty() || line[0] != '{') continue;
-    const auto j = nlohmann::json::parse(line);
-    if (j["type"] != "detection") continue;
-    EXPECT_GE(j["score"].get<double>(), 0.6) << line;
-    plain_lines++;
-  }
-  EXPECT_GE(plain_lines, 1) << plain.output;
+  const auto plain_detections = Lines(plain.output, "detection");
+  for (const auto& j : plain_detections) EXPECT_GE(j["score"].get<double>(), 0.6) << j.dump();
+  EXPECT_GE(plain_detections.size(), 1u) << plain.output;
   EXPECT_TRUE(fs::exists(d.dir / "overlay/000000_overlay.png"));
   const auto e = testing::RunCommand(d.pf + "eval --gt " + (d.dir / "bop").string() + " --detections " + (d.dir / "det.csv").string() + " --json " +
                                      (d.dir / "eval.json").string());
@@ -224,19 +230,6 @@ TEST(MatchOnline, StereoPairGivesTheObjectsTrueSize) {
 
 namespace protofind {
 namespace {
-
-// Every JSON line of a match-online run, by its type.
-std::vector<nlohmann::json> Lines(const std::string& output, const std::string& type) {
-  std::vector<nlohmann::json> out;
-  std::istringstream in(output);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] != '{') continue;
-    auto j = nlohmann::json::parse(line);
-    if (j["type"] == type) out.push_back(std::move(j));
-  }
-  return out;
-}
 
 TEST(MatchOnline, ModelsOfOneObjectFormAHypothesisAndAWrongModelIsUnsupported) {
   Data& d = Shared();
