@@ -2,6 +2,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace protofind {
@@ -72,9 +73,10 @@ namespace {
 // The pose moved sideways (across the line of sight, at the object's depth) to where `points`
 // fit the image's edge directions best, within `reach_px`: coarse steps of 4 px, then single
 // pixels around the best. The fit is the mean |cos| between each point's edge normal and the
-// image gradient under it, as in the search. Moves under 3 px are not made.
+// image gradient under it, as in the search; `best_fit` gets the best one. Moves under 3 px are not
+// made.
 Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const GradientLevel& level, const CameraIntrinsics& k,
-                                const Eigen::Isometry3d& pose, int reach_px) {
+                                const Eigen::Isometry3d& pose, int reach_px, double* best_fit) {
   struct Projected {
     float x, y, nx, ny;
   };
@@ -86,6 +88,7 @@ Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const Grad
     const Eigen::Vector2d u = k.Project(c);
     pts.push_back({float(u.x()), float(u.y()), float(std::cos(p.normal_rad)), float(std::sin(p.normal_rad))});
   }
+  *best_fit = 0;
   if (pts.empty()) return pose;
   const int w = level.direction.cols, h = level.direction.rows;
   auto fit = [&](int dx, int dy) {
@@ -119,6 +122,7 @@ Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const Grad
         by = cy + dy;
       }
     }
+  *best_fit = best / double(pts.size());
   // Moves of a pixel or two are the refinement's to make (it does them sub-pixel).
   if (std::max(std::abs(bx), std::abs(by)) < 3) return pose;
   Eigen::Isometry3d moved = pose;
@@ -128,6 +132,7 @@ Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const Grad
 }
 
 constexpr int kTurnReachPx = 12;  // how far PlaceSideways looks for a turned pose
+constexpr std::size_t kTurnsRefined = 4;  // of a round's turns, the ones refined (best sideways fit first)
 
 // One round of RefineTurnsAboutUp: whether a turn replaced `r` (an angle of 0 among `angles_rad`
 // is the control: no turn, which replaces nothing).
@@ -135,13 +140,15 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
                const std::vector<double>& angles_rad, const RefineOptions& options) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
   const Eigen::Vector3d centre = views[std::size_t(r->view)].centre_m();
-  // Each turn placed sideways where its edges fit best (the turn is about the middle of the
-  // bounding box, which a handle pulls off the body's axis, so a turned body lands beside the
-  // image's), then refined on an even subset of its points (at most 240: the turns are compared
-  // with each other on it) with the full number of iterations: a start some pixels off needs
-  // them before its score tells. The best of them is refined on all its points, then compared
-  // with the pose as it is.
+  // Each turn placed sideways where an even subset of its edge points (at most 240: the turns
+  // are compared with each other on it) fits best (the turn is about the middle of the bounding
+  // box, which a handle pulls off the body's axis, so a turned body lands beside the image's).
+  // The few that fit best there are refined on the subset with the full number of iterations (a
+  // start some pixels off needs them before its score tells; refining all twelve cost twice as
+  // much for one frame in 240 of the recall bench). The best of those is refined on all its
+  // points, then compared with the pose as it is.
   std::vector<RefinedMatch> turns(angles_rad.size());
+  std::vector<std::vector<EdgePoint>> subsets(angles_rad.size());
   tbb::parallel_for(std::size_t(0), angles_rad.size(), [&](std::size_t i) {
     Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
     turn.translate(centre);
@@ -152,9 +159,24 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
     double roll = 0;
     t.view = NearestView(models, model, turned, &roll);
     t.points = ViewEdgePoints(views[std::size_t(t.view)], roll);
-    const std::vector<EdgePoint> subset = EvenSubset(t.points, 240);
-    const Eigen::Isometry3d start = PlaceSideways(subset, level, k, turned, kTurnReachPx);
-    t.pose = RefinePose(subset, level, k, start, options);
+    subsets[i] = EvenSubset(t.points, 240);
+    t.pose.camera_from_object = PlaceSideways(subsets[i], level, k, turned, kTurnReachPx, &t.pose.score);
+  });
+  // The turns ranked by that fit; the best kTurnsRefined of them (and the control) refined.
+  std::vector<std::size_t> order(turns.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return turns[a].pose.score > turns[b].pose.score; });
+  std::vector<std::size_t> refined;
+  for (std::size_t j = 0; j < order.size(); ++j) {
+    if (j < kTurnsRefined || angles_rad[order[j]] == 0) {
+      refined.push_back(order[j]);
+    } else {
+      turns[order[j]].pose.score = -1;  // out of the race
+    }
+  }
+  tbb::parallel_for(std::size_t(0), refined.size(), [&](std::size_t j) {
+    RefinedMatch& t = turns[refined[j]];
+    t.pose = RefinePose(subsets[refined[j]], level, k, t.pose.camera_from_object, options);
   });
   std::size_t best = 0;
   for (std::size_t i = 1; i < turns.size(); ++i) {  // in order: the first of equal scores, whatever the thread count

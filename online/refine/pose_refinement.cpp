@@ -16,26 +16,53 @@ struct Prepared {
   Eigen::Vector3d tangent;  // object frame: a 3D direction that projects onto the edge at the start
 };
 
-// Where an edge point falls under `pose` and its edge normal there; false behind the camera or
-// when the edge is seen end-on.
+// Where an edge point falls under `pose`, its edge normal there and the projection's Jacobian
+// `du` (d pixel / d camera point); false behind the camera or when the edge is seen end-on.
 bool ProjectEdge(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const Prepared& p, Eigen::Vector3d* c, Eigen::Vector2d* u,
-                 Eigen::Vector2d* n) {
+                             Eigen::Vector2d* n, Eigen::Matrix<double, 2, 3>* du) {
   *c = pose * p.point;
-  if (c->z() <= 1e-6) return false;
+  const double z = c->z();
+  if (z <= 1e-6) return false;
   *u = k.Project(*c);
-  const Eigen::Vector2d tangent = k.Project(pose * (p.point + 1e-3 * p.tangent)) - *u;
-  if (tangent.norm() < 1e-9) return false;
-  *n = Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
+  *du << k.fx / z, 0, -k.fx * c->x() / (z * z), 0, k.fy / z, -k.fy * c->y() / (z * z);
+  const Eigen::Vector2d tangent = *du * (pose.linear() * p.tangent);
+  const double len = tangent.norm();
+  if (len < 1e-6) return false;  // the tangent is about 1 px long at the start
+  *n = Eigen::Vector2d(-tangent.y(), tangent.x()) / len;
   return true;
 }
 
-// Gradient magnitude at a pixel with a direction compatible with `normal`, else 0.
-double EdgeStrength(const GradientLevel& g, int x, int y, const Eigen::Vector2d& normal, double min_cos) {
-  if (x < 0 || y < 0 || x >= g.magnitude.cols || y >= g.magnitude.rows || !g.bins.at<uchar>(y, x)) return 0;
-  const cv::Vec2f d = g.direction.at<cv::Vec2f>(y, x);
-  if (std::abs(d[0] * normal.x() + d[1] * normal.y()) < min_cos) return 0;
-  return g.magnitude.at<float>(y, x);
-}
+// The full-resolution level as the refinement reads it: raw rows, bounds checked once.
+class EdgeImage {
+ public:
+  explicit EdgeImage(const GradientLevel& g) : g_(g), w_(g.magnitude.cols), h_(g.magnitude.rows) {}
+  // Whether the pixel nearest (x, y), (*px, *py), is inside and has a direction.
+  bool Pixel(double x, double y, int* px, int* py) const {
+    *px = cvRound(x);
+    *py = cvRound(y);
+    return *px >= 0 && *py >= 0 && *px < w_ && *py < h_ && g_.bins.ptr<uchar>(*py)[*px] != 0;
+  }
+  // Gradient magnitude at the pixel nearest (x, y) when its direction is within `min_cos` of
+  // `normal` (polarity ignored), else 0.
+  double Strength(double x, double y, const Eigen::Vector2d& normal, double min_cos) const {
+    int px, py;
+    if (!Pixel(x, y, &px, &py)) return 0;
+    const float* d = g_.direction.ptr<float>(py) + 2 * px;
+    if (std::abs(d[0] * normal.x() + d[1] * normal.y()) < min_cos) return 0;
+    return g_.magnitude.ptr<float>(py)[px];
+  }
+  // |cos| between the gradient at the pixel nearest (x, y) and `normal`; 0 where there is none.
+  double Agreement(double x, double y, const Eigen::Vector2d& normal) const {
+    int px, py;
+    if (!Pixel(x, y, &px, &py)) return 0;
+    const float* d = g_.direction.ptr<float>(py) + 2 * px;
+    return std::abs(d[0] * normal.x() + d[1] * normal.y());
+  }
+
+ private:
+  const GradientLevel& g_;
+  int w_, h_;
+};
 
 // One iteration's normal equations over a run of points.
 struct Normal {
@@ -54,6 +81,8 @@ struct Normal {
 
 // Points per block of the refinement's sums (a block is one task).
 constexpr std::size_t kBlock = 128;
+// The widest search along a normal, in pixels (RefineOptions::search_px is held to it).
+constexpr int kMaxReach = 32;
 
 }  // namespace
 
@@ -81,7 +110,8 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
   for (int it = 0; it < o.iterations; ++it) {
     // The points' contributions summed in fixed blocks, the blocks in parallel and added in
     // order: the same sums whatever the thread count.
-    const int r = int(std::ceil(range));
+    const EdgeImage image(level);
+    const int r = std::min(kMaxReach, int(std::ceil(range)));
     const double c_t = o.tukey_px * std::max(1.0, range / 3);
     const std::size_t blocks = (prepared.size() + kBlock - 1) / kBlock;
     std::vector<Normal> partial(blocks);
@@ -92,39 +122,46 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
         const Prepared& p = prepared[i];
         Eigen::Vector3d c;
         Eigen::Vector2d u, n;
-        if (!ProjectEdge(k, pose, p, &c, &u, &n)) continue;
+        Eigen::Matrix<double, 2, 3> du;
+        if (!ProjectEdge(k, pose, p, &c, &u, &n, &du)) continue;
         // The nearest compatible edge along the normal (a local maximum of the gradient
-        // magnitude), then sub-pixel: the strongest edge in range may be another one.
+        // magnitude), then sub-pixel: the strongest edge in range may be another one. Each
+        // strength along the normal is read once, when first needed (-1: not yet).
+        double profile[2 * kMaxReach + 3];
+        std::fill(profile, profile + 2 * r + 3, -1.0);
+        double* at = profile + r + 1;  // at[t] for t in [-r-1, r+1]
+        auto strength = [&](int t) {
+          if (at[t] < 0) at[t] = image.Strength(u.x() + t * n.x(), u.y() + t * n.y(), n, o.min_cos);
+          return at[t];
+        };
         double best = 0;
         int best_t = 0;
-        auto strength = [&](int t) {
-          return EdgeStrength(level, int(std::lround(u.x() + t * n.x())), int(std::lround(u.y() + t * n.y())), n, o.min_cos);
-        };
-        for (int step = 0; step <= 2 * r && best <= 0; ++step) {
+        for (int step = 0; step <= 2 * r; ++step) {
           const int t = (step % 2 == 0) ? step / 2 : -(step + 1) / 2;
           const double s = strength(t);
           if (s > 0 && s >= strength(t - 1) && s >= strength(t + 1)) {
             best = s;
             best_t = t;
+            break;
           }
         }
         if (best <= 0) continue;
-        const double sm = EdgeStrength(level, int(std::lround(u.x() + (best_t - 1) * n.x())), int(std::lround(u.y() + (best_t - 1) * n.y())), n, 0);
-        const double sp = EdgeStrength(level, int(std::lround(u.x() + (best_t + 1) * n.x())), int(std::lround(u.y() + (best_t + 1) * n.y())), n, 0);
+        const double sm = image.Strength(u.x() + (best_t - 1) * n.x(), u.y() + (best_t - 1) * n.y(), n, 0);
+        const double sp = image.Strength(u.x() + (best_t + 1) * n.x(), u.y() + (best_t + 1) * n.y(), n, 0);
         double offset = 0;
         const double denom = sm - 2 * best + sp;
         if (denom < 0) offset = std::clamp(0.5 * (sm - sp) / denom, -0.5, 0.5);
         const double e = -(best_t + offset);  // residual: projection minus edge, along n
         if (std::abs(e) > c_t) continue;
-        const double w = std::pow(1 - (e / c_t) * (e / c_t), 2);
-        Eigen::Matrix<double, 2, 3> du;
-        du << k.fx / c.z(), 0, -k.fx * c.x() / (c.z() * c.z()), 0, k.fy / c.z(), -k.fy * c.y() / (c.z() * c.z());
-        Eigen::Matrix<double, 3, 6> dx;
-        dx.leftCols<3>() << 0, c.z(), -c.y(), -c.z(), 0, c.x(), c.y(), -c.x(), 0;  // d(w x c)/dw = -[c]x
-        dx.rightCols<3>() = Eigen::Matrix3d::Identity();
-        const Eigen::Matrix<double, 1, 6> jr = n.transpose() * du * dx;
-        acc.h += w * jr.transpose() * jr;
-        acc.b += w * jr.transpose() * e;
+        const double q = 1 - (e / c_t) * (e / c_t);
+        const double w = q * q;
+        // The residual's derivative by the twist (rotation w, translation t; d c = w x c + t):
+        // with a = du^T n, d e = a . (w x c + t) = (c x a) . w + a . t.
+        const Eigen::Vector3d a = du.transpose() * n;
+        Eigen::Matrix<double, 6, 1> jr;
+        jr << c.cross(a), a;
+        acc.h.selfadjointView<Eigen::Upper>().rankUpdate(jr, w);
+        acc.b += (w * e) * jr;
         acc.sum_w += w;
         acc.sum_we2 += w * e * e;
         acc.used++;
@@ -137,6 +174,7 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
     }
     Normal total;
     for (const Normal& part : partial) total.Add(part);
+    total.h.triangularView<Eigen::StrictlyLower>() = total.h.transpose();  // the blocks filled the upper half
     const Eigen::Matrix<double, 6, 6>& h = total.h;
     const Eigen::Matrix<double, 6, 1>& b = total.b;
     const double sum_w = total.sum_w, sum_we2 = total.sum_we2;
@@ -167,15 +205,14 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
   Eigen::Matrix<double, 6, 6> cov = last_h.inverse() * last_sigma2;
   if (cov.allFinite()) out.covariance = cov;
   // The score at the refined pose: edge points on image edges of their direction.
+  const EdgeImage image(level);
   double sum = 0;
   for (const auto& p : prepared) {
     Eigen::Vector3d c;
     Eigen::Vector2d u, n;
-    if (!ProjectEdge(k, pose, p, &c, &u, &n)) continue;
-    const int x = int(std::lround(u.x())), y = int(std::lround(u.y()));
-    if (x < 0 || y < 0 || x >= level.direction.cols || y >= level.direction.rows || !level.bins.at<uchar>(y, x)) continue;
-    const cv::Vec2f d = level.direction.at<cv::Vec2f>(y, x);
-    sum += std::abs(d[0] * n.x() + d[1] * n.y());
+    Eigen::Matrix<double, 2, 3> du;
+    if (!ProjectEdge(k, pose, p, &c, &u, &n, &du)) continue;
+    sum += image.Agreement(u.x(), u.y(), n);
   }
   out.score = sum / double(prepared.size());
   return out;
