@@ -91,9 +91,16 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
 }
 
 Eigen::Matrix3d PlacementRotation(const CameraIntrinsics& k, double x, double y, double r) {
+  // The smallest rotation taking z onto the ray n through (x, y), in closed form (Rodrigues with
+  // axis z x n = (vx, vy, 0) and cos n_z), then the roll about z.
   const Eigen::Vector3d n = Eigen::Vector3d((x - k.cx) / k.fx, (y - k.cy) / k.fy, 1.0).normalized();
-  return Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), n).toRotationMatrix() *
-         Eigen::AngleAxisd(r, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const double vx = -n.y(), vy = n.x(), c = n.z(), q = 1.0 / (1.0 + c);
+  Eigen::Matrix3d towards;
+  towards << c + vx * vx * q, vx * vy * q, vy, vx * vy * q, c + vy * vy * q, -vx, -vy, vx, c;
+  const double cr = std::cos(r), sr = std::sin(r);
+  Eigen::Matrix3d roll;
+  roll << cr, -sr, 0, sr, cr, 0, 0, 0, 1;
+  return towards * roll;
 }
 
 double ScoreAt(const std::vector<SearchModels::Feature>& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y,
@@ -182,7 +189,9 @@ ResponseMaps MakeResponseMaps(const GradientLevel& level, int margin) {
   const int pw = w + 2 * r.margin, ph = h + 2 * r.margin;
   r.phase_cols = (pw + 1) / 2;
   r.phase_rows = (ph + 1) / 2;
-  r.phases.assign(std::size_t(kOrientationBins * 4 * r.phase_rows * r.phase_cols), 0);
+  // One row more at the end: the scan reads whole rows of a phase from a column offset (the
+  // columns it reads past a row's end are never used).
+  r.phases.assign(std::size_t(kOrientationBins * 4 * r.phase_rows * r.phase_cols + r.phase_cols), 0);
   r.padded_cols = pw;
   r.padded_rows = ph;
   r.plain.assign(std::size_t(kOrientationBins * ph * pw), 0);
@@ -214,6 +223,16 @@ ResponseMaps MakeResponseMaps(const GradientLevel& level, int margin) {
 
 constexpr double kResponseScale = 25.0;
 constexpr std::size_t kGroup = 10;  // features whose responses (<= 25 each) an 8-bit sum holds
+
+// dst[i] += src[i] for i in [begin, end): the scan's inner loop, built for AVX2 too where the
+// processor has it (the sums are the same either way).
+__attribute__((target_clones("avx2", "default"))) void AddRun(const uchar* __restrict src, uchar* __restrict dst, std::size_t begin, std::size_t end) {
+  for (std::size_t i = begin; i < end; ++i) dst[i] = uchar(dst[i] + src[i]);
+}
+__attribute__((target_clones("avx2", "default"))) void AddRun(const uchar* __restrict src, std::uint16_t* __restrict dst, std::size_t begin,
+                                                              std::size_t end) {
+  for (std::size_t i = begin; i < end; ++i) dst[i] = std::uint16_t(dst[i] + src[i]);
+}
 
 // A view's features on the top level at rotation r: orientation bin and whole-pixel offset.
 struct Placed {
@@ -466,8 +485,13 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       const std::size_t n = view.features.size();
       if (n == 0 || n > 2600) return;  // 16-bit sums; no view of a pyramid's top has that many
       if (narrow_views && !allowed[std::size_t(top_index)][vi]) return;
-      std::vector<std::uint16_t> score(std::size_t(cw * ch));
-      std::vector<uchar> group(std::size_t(cw * ch));
+      // Score rows are as long as the phase images' (stride S >= cw): then a feature's
+      // responses over all rows of the region are one run of memory, added in one loop. The
+      // columns past cw take responses from the next row; they are never read.
+      const std::size_t S = std::size_t(maps.phase_cols);
+      std::vector<std::uint16_t> score(std::size_t(ch) * S);
+      std::vector<uchar> group(std::size_t(ch) * S);
+      const std::size_t run_begin = std::size_t(cy_lo) * S, run_end = std::size_t(cy_hi) * S;
       const double step = 1.0 / std::max(2.0f, view.radius_px);
       const int steps = std::max(1, int(std::ceil((roll_hi - roll_lo) / step - 1e-9)) + 1);
       const int threshold = int(std::ceil(0.85 * o.min_score * kResponseScale * double(n)));
@@ -481,36 +505,25 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
         // the 16-bit score after each group.
         for (std::size_t g0 = 0; g0 < n; g0 += kGroup) {
           std::fill(group.begin(), group.end(), 0);
-          // Local bounds: 8-bit stores could alias the captured ones, and the loop would not vectorise.
-          const int x0 = cx_lo, x1 = cx_hi, y0 = cy_lo, y1 = cy_hi, stride = maps.phase_cols, row = cw;
           for (std::size_t i = g0; i < std::min(n, g0 + kGroup); ++i) {
             const Placed& p = placed[i];
             // Position 2X + dx + margin of the padded map: phase (dx + margin) & 1, at X + ((dx + margin) >> 1).
             const int u = p.dx + maps.margin, v = p.dy + maps.margin;
-            const uchar* phase = maps.Phase(p.orientation, v & 1, u & 1);
-            uchar* const acc = group.data();
-            for (int y = y0; y < y1; ++y) {
-              const uchar* __restrict src = phase + std::size_t((y + (v >> 1)) * stride + (u >> 1));
-              uchar* __restrict dst = acc + std::size_t(y * row);
-              for (int x = x0; x < x1; ++x) dst[x] = uchar(dst[x] + src[x]);
-            }
+            const uchar* phase = maps.Phase(p.orientation, v & 1, u & 1) + std::size_t(v >> 1) * S + std::size_t(u >> 1);
+            AddRun(phase, group.data(), run_begin, run_end);
           }
-          for (int y = cy_lo; y < cy_hi; ++y) {
-            const uchar* __restrict src = group.data() + std::size_t(y * cw);
-            std::uint16_t* __restrict dst = score.data() + std::size_t(y * cw);
-            for (int x = cx_lo; x < cx_hi; ++x) dst[x] = std::uint16_t(dst[x] + src[x]);
-          }
+          AddRun(group.data(), score.data(), run_begin, run_end);
         }
         for (int y = cy_lo; y < cy_hi; ++y) {
           for (int x = cx_lo; x < cx_hi; ++x) {
-            const int v = score[std::size_t(y * cw + x)];
+            const int v = score[std::size_t(y) * S + std::size_t(x)];
             if (v < threshold) continue;
             bool peak = true;
             for (int dy = -1; dy <= 1 && peak; ++dy)
               for (int dx = -1; dx <= 1 && peak; ++dx) {
                 const int u = x + dx, q = y + dy;
                 if ((dx || dy) && u >= 0 && q >= 0 && u < cw && q < ch) {
-                  const int other = score[std::size_t(q * cw + u)];
+                  const int other = score[std::size_t(q) * S + std::size_t(u)];
                   peak = other < v || (other == v && (q > y || (q == y && u > x)));
                 }
               }
