@@ -163,35 +163,14 @@ int main(int argc, char** argv) {
       }
       return Seconds(start) / double(frames.size());
     };
-    // Each timing is the fastest of `repeat` passes over the frames (shared machines are noisy).
-    auto fastest = [&](auto&& pass) {
-      double best = 1e30;
-      for (int i = 0; i < repeat; ++i) best = std::min(best, pass());
-      return best;
-    };
-    int found1 = 0, found2 = 0, found_plain = 0;
-    Stages s1, s2, s_plain;
-    const double t1 = fastest([&] {
-      s1 = {};
-      return ours(1, true, &found1, &s1);
-    });
-    const double t2 = fastest([&] {
-      s2 = {};
-      return ours(2, true, &found2, &s2);
-    });
-    const double t_plain = fastest([&] {
-      s_plain = {};
-      return ours(1, false, &found_plain, &s_plain);
-    });
-
-    // LINE-2D on one thread.
-    cv::setNumThreads(1);
+    // LINE-2D on one thread, templates from the same views.
     std::vector<cv::Point2f> offsets;
     const auto build_start = std::chrono::steady_clock::now();
     auto detector = MakeLineModDetector(models, &offsets);
     const double build_s = Seconds(build_start);
     int found_lm = 0;
-    const double t_lm = fastest([&] {
+    auto line2d = [&] {
+      cv::setNumThreads(1);
       found_lm = 0;
       const auto lm_start = std::chrono::steady_clock::now();
       for (const auto& f : frames) {
@@ -203,7 +182,25 @@ int main(int argc, char** argv) {
         if ((at - truth_px(f)).norm() <= 10) found_lm++;
       }
       return Seconds(lm_start) / double(frames.size());
-    });
+    };
+    // Each timing is the fastest of `repeat` passes over the frames, the four kinds of pass taking
+    // turns (shared machines are noisy, and slow down for seconds at a time: each kind sees the
+    // slow spells alike).
+    int found1 = 0, found2 = 0, found_plain = 0;
+    Stages s1, s2, s_plain;
+    double t1 = 1e30, t2 = 1e30, t_plain = 1e30, t_lm = 1e30;
+    for (int pass = 0; pass < repeat; ++pass) {
+      Stages s;
+      double t = ours(1, true, &found1, &s);
+      if (t < t1) t1 = t, s1 = s;
+      s = {};
+      t = ours(2, true, &found2, &s);
+      if (t < t2) t2 = t, s2 = s;
+      s = {};
+      t = ours(1, false, &found_plain, &s);
+      if (t < t_plain) t_plain = t, s_plain = s;
+      t_lm = std::min(t_lm, line2d());
+    }
     const double n = double(frames.size());
     std::printf("LINE-2D (cv::linemod, %d templates, made in %.2f s), 1 thread: %.1f ms per frame, recall %.3f\n", detector->numTemplates(), build_s,
                 1000 * t_lm, found_lm / n);
