@@ -510,6 +510,10 @@ int main(int argc, char** argv) {
               app.add_option("--roll-min-deg", o->roll_min_deg, "narrow the in-plane rotation range (with --roll-max-deg)");
               app.add_option("--roll-max-deg", o->roll_max_deg, "narrow the in-plane rotation range");
               app.add_option("--candidates", o->search.candidates, "top-level candidates tracked down per model")->capture_default_str();
+              app.add_option("--more-places", o->search.more_places,
+                             "besides, the best top-level candidate of up to this many further places (one each: a partly hidden object among "
+                             "clutter)")
+                  ->capture_default_str();
               app.add_option("--min-top-radius", o->search.min_top_radius_px, "start on the coarsest stored level where views are at least this big (px)")
                   ->capture_default_str();
               app.add_option("--max-top-scan", o->search.max_top_scan, "...unless its full scan costs more feature additions than this")

@@ -20,6 +20,7 @@ void SearchOptions::Check() const {
   if (roll_min_rad > roll_max_rad) throw UsageError("roll range: min is larger than max");
   if (candidates < 1) throw UsageError("candidates: must be >= 1");
   if (per_place < 1) throw UsageError("per-place: must be >= 1");
+  if (more_places < 0) throw UsageError("--more-places: must be >= 0");
   for (const auto* n : {&narrow}) {
     if (n->distance_min_m > n->distance_max_m || n->distance_min_m < 0) throw UsageError("distance narrowing: min must be in [0, max]");
     if (n->max_view_angle_rad < 0) throw UsageError("view narrowing: the angle must be >= 0");
@@ -543,29 +544,43 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     // compared with those of the 3x3 cells around it only.
     const double cell = PlaceRadius(radius);
     const int gw = int(w / cell) + 1, gh = int(h / cell) + 1;
-    auto select = [&](const std::vector<Candidate>& sorted, int per_place, int count) {
+    // Then, with `more_places`, the best candidate of each of up to that many places not yet
+    // represented (a place whose candidates are few and weak at the top level, an object partly
+    // hidden, would otherwise lose to a few textured places that fill the quota).
+    auto select = [&](const std::vector<Candidate>& sorted, int per_place, int count, int more_places) {
       std::vector<Candidate> kept;
       std::vector<std::vector<int>> grid(std::size_t(gw * gh));
-      for (const auto& c : sorted) {
+      auto near_kept = [&](const Candidate& c, int enough) {
         const int gx = std::clamp(int(c.x / cell), 0, gw - 1), gy = std::clamp(int(c.y / cell), 0, gh - 1);
         int near = 0;
-        for (int cy = std::max(0, gy - 1); cy <= std::min(gh - 1, gy + 1) && near < per_place; ++cy)
+        for (int cy = std::max(0, gy - 1); cy <= std::min(gh - 1, gy + 1) && near < enough; ++cy)
           for (int cx = std::max(0, gx - 1); cx <= std::min(gw - 1, gx + 1); ++cx)
             for (int i : grid[std::size_t(cy * gw + cx)]) {
               const auto& k = kept[std::size_t(i)];
               near += SamePlace(c, k, top.views[std::size_t(k.view)].radius_px);
             }
-        if (near >= per_place) continue;
+        return near;
+      };
+      auto keep = [&](const Candidate& c) {
+        const int gx = std::clamp(int(c.x / cell), 0, gw - 1), gy = std::clamp(int(c.y / cell), 0, gh - 1);
         grid[std::size_t(gy * gw + gx)].push_back(int(kept.size()));
         kept.push_back(c);
+      };
+      for (const auto& c : sorted) {
         if (int(kept.size()) >= count) break;
+        if (near_kept(c, per_place) < per_place) keep(c);
+      }
+      for (std::size_t i = 0, added = 0; i < sorted.size() && int(added) < more_places; ++i) {
+        if (near_kept(sorted[i], 1) > 0) continue;
+        keep(sorted[i]);
+        ++added;
       }
       return kept;
     };
     // Four times as many as will be tracked, chosen on the samples' scores, each placed on the
     // best full-resolution pixel of the 3x3 around it (inside the region); then the ones tracked,
     // chosen on those scores.
-    std::vector<Candidate> kept = select(all, 4 * o.per_place, 4 * o.candidates);
+    std::vector<Candidate> kept = select(all, 4 * o.per_place, 4 * o.candidates, o.more_places);
     tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) {
       Candidate& c = kept[i];
       const auto& view = top.views[std::size_t(c.view)];
@@ -591,7 +606,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       c.score = best / (kResponseScale * double(placed.size()));
     });
     std::stable_sort(kept.begin(), kept.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
-    kept = select(kept, o.per_place, o.candidates);
+    kept = select(kept, o.per_place, o.candidates, o.more_places);
     std::vector<Candidate> tracked(kept.size());
     tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) {
       tracked[i] = Track(m, models.camera, pyramid, kept[i], o, narrow_views ? &allowed : nullptr, top_index, roll_lo, roll_hi);

@@ -39,6 +39,7 @@ struct SearchOptions {
   float min_top_radius_px = 8;  // the scan starts on the coarsest stored level whose views' median radius reaches this,
   double max_top_scan = 5e9;    // unless scanning that level (features x pixels, one roll step) costs more than this
   int per_place = 8;          // of them, at most this many near one place (views the top level cannot tell apart)
+  int more_places = 16;       // and before the final choice, the best of this many further places, one each (a partly hidden object)
   // Narrowing of the pose range at search time (see PoseNarrowing): `narrow` for every model,
   // or per model (index into SearchModels::models) where `per_model` has an active entry.
   struct PoseNarrowing {

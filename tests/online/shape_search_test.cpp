@@ -163,6 +163,60 @@ TEST(ShapeSearch, SameMatchesForAnyThreadCountAndNothingOnAnEmptyFrame) {
   EXPECT_TRUE(Search(models, BuildGradientPyramid(empty, {4, 10.f}), o).empty());
 }
 
+// The view `v` of the pack's finest level, turned so that the object centre lands at (x, y).
+Eigen::Isometry3d ViewAt(const ViewPack& pack, std::size_t v, double x, double y, const CameraIntrinsics& k) {
+  const auto& finest = pack.models[0].levels[0];
+  Eigen::Matrix4d t;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) t(r, c) = finest.camera_from_object[16 * v + std::size_t(4 * r + c)];
+  Eigen::Isometry3d view;
+  view.matrix() = t;
+  Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+  turn.linear() = PlacementRotation(k, x, y, 0);
+  return turn * view;
+}
+
+TEST(ShapeSearch, FurtherPlacesReachAPartlyHiddenObjectTheCandidateQuotaLeftOut) {
+  // Two teapots: one whole, one partly beyond the right edge of the frame (its top-level
+  // candidates all score below the whole one's many). With a quota of 4 candidates, all near one
+  // place, only the whole one is found; with 4 further places, the other one too.
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const CameraIntrinsics& k = models.camera;
+  const std::size_t v = f.pack.models[0].levels[0].views() / 2;
+  const Eigen::Vector2d whole(200, 240), cut(610, 250);
+  // The world is the whole one's object frame, lit as the fixture's frames are.
+  const Eigen::Isometry3d camera_from_whole = ViewAt(f.pack, v, whole.x(), whole.y(), k);
+  std::vector<SceneObject> objects(2);
+  for (auto& o : objects) {
+    o.mesh = f.mesh;
+    o.albedo = {0.8f, 0.8f, 0.8f};
+  }
+  objects[1].world_from_object = camera_from_whole.inverse() * ViewAt(f.pack, v, cut.x(), cut.y(), k);
+  const RenderedImages r = SceneRenderer(std::move(objects)).Render(camera_from_whole, f.range.camera, {{Eigen::Vector3d(0.3, -0.5, 1), 0.8}});
+  cv::Mat frame;
+  r.colour.convertTo(frame, CV_8UC3, 255.0);
+  const auto pyramid = BuildGradientPyramid(frame, {4, 10.f});
+  auto found_near = [&](const std::vector<Match>& matches, const Eigen::Vector2d& at) {
+    for (const auto& m : matches)
+      if (std::hypot(m.x - at.x(), m.y - at.y()) < 15) return true;  // the place (the refinement's to pin down)
+    return false;
+  };
+  SearchOptions o;
+  o.num_matches = 0;
+  o.min_score = 0.3;
+  o.candidates = 4;
+  o.per_place = 4;
+  o.more_places = 0;
+  const auto quota_only = Search(models, pyramid, o);
+  EXPECT_TRUE(found_near(quota_only, whole));
+  EXPECT_FALSE(found_near(quota_only, cut));
+  o.more_places = 4;
+  const auto with_places = Search(models, pyramid, o);
+  EXPECT_TRUE(found_near(with_places, whole));
+  EXPECT_TRUE(found_near(with_places, cut));
+}
+
 // Mean distance, in pixels, between the projections of the view's points under two poses.
 double Reprojection(const std::vector<EdgePoint>& points, const CameraIntrinsics& k, const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   double sum = 0;
