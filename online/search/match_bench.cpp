@@ -128,6 +128,7 @@ int main(int argc, char** argv) {
     };
     auto ours = [&](int threads, bool turns, int* found, Stages* stages) {
       tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+      cv::setNumThreads(threads);  // OpenCV's own loops (pyrDown, colour conversions) too; the LINE-2D passes set 1
       SearchOptions o;
       *found = 0;
       const auto start = std::chrono::steady_clock::now();
