@@ -255,11 +255,11 @@ int Run(const Options& o) {
     // One pack's matches, refined (and dropped when the refined score falls short), with their
     // stereo scale and right-image pose.
     auto match_pack = [&](std::size_t pi, const SearchOptions& options, bool tracked) {
-      // With refinement, more matches than asked for come from the search: the refined score on
-      // the full image tells the object from clutter better than the coarse search score, so
-      // the ranking, the overlap test and the number of matches are applied after it.
-      SearchOptions so = options;
-      if (o.refine && so.num_matches > 0) so.num_matches *= 4;
+      // With refinement, more matches than asked for come from the search, overlapping ones
+      // too: the refined score on the full image tells the object from clutter, and the right
+      // view from a wrong one at the same place, better than the coarse search score, so the
+      // ranking, the overlap test and the number of matches are applied after it.
+      const SearchOptions so = o.refine ? SearchOptionsForRefinement(options) : options;
       // With the up-axis turns, a match refined into the wrong turn (the handle on the wrong
       // side) scores low until it is turned (pitchers: under 0.48 refined, 0.65 turned): such
       // matches are kept down to half of --min-refined-score until then, and the threshold

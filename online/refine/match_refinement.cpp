@@ -221,6 +221,13 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
   if (up_turns) RefineTurnsAboutUp(models, model, level, k, r, UpTurnAngles());
 }
 
+SearchOptions SearchOptionsForRefinement(const SearchOptions& options) {
+  SearchOptions so = options;
+  if (so.num_matches > 0) so.num_matches *= kSearchMatchesPerMatch;
+  so.max_overlap = 1.0;
+  return so;
+}
+
 const std::vector<double>& UpTurnAngles() {
   static const std::vector<double> turns = [] {
     std::vector<double> t;

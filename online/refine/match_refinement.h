@@ -52,6 +52,14 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
 // The turns match-online tries (unless --no-up-turns): +-8 to 48 degrees in steps of 8, in radians.
 const std::vector<double>& UpTurnAngles();
 
+// The search options match-online (and bench_match) search with when the matches are refined:
+// 16 matches per one asked for, overlapping ones too. On coarse stored levels a wrong view (another
+// distance or turn) can outscore the right one at the same place, which then only the refined
+// score on the full image tells apart; so the ranking, the overlap test and the count are
+// applied after refinement (with `options`' own max_overlap and num_matches).
+constexpr int kSearchMatchesPerMatch = 16;
+SearchOptions SearchOptionsForRefinement(const SearchOptions& options);
+
 // What a detection that match-online keeps goes through after RefineMatch (bench_match times the
 // same): RefineFromNearestViews, then with `up_turns` RefineTurnsAboutUp over UpTurnAngles.
 void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns);

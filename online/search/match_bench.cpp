@@ -137,11 +137,11 @@ int main(int argc, char** argv) {
         auto t = std::chrono::steady_clock::now();
         const auto pyramid = BuildGradientPyramid(f.image, {levels, o.min_contrast});
         stages->pyramid += Seconds(t);
-        o.num_matches = 4;
+        o.num_matches = 1;
         double best = -1;
         Eigen::Vector2d at(-1e9, -1e9);
         t = std::chrono::steady_clock::now();
-        const auto matches = Search(models, pyramid, o);
+        const auto matches = Search(models, pyramid, SearchOptionsForRefinement(o));
         stages->search += Seconds(t);
         t = std::chrono::steady_clock::now();
         // As match-online: every match refined, the best one refined again from its nearest views
