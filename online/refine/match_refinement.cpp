@@ -219,6 +219,11 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
 void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns) {
   RefineFromNearestViews(models, model, level, k, r);
   if (up_turns) RefineTurnsAboutUp(models, model, level, k, r, UpTurnAngles());
+  // The pose reported: all iterations, not stopped at the convergence test (its jitter of a
+  // few hundredths of a pixel is worth a few hundredths of a degree).
+  RefineOptions all_iterations;
+  all_iterations.converged_px = 0;
+  r->pose = RefinePose(r->points, level, k, r->pose.camera_from_object, all_iterations);
 }
 
 SearchOptions SearchOptionsForRefinement(const SearchOptions& options) {

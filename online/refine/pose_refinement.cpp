@@ -195,11 +195,17 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
     last_h = h;
     last_sigma2 = sum_we2 / std::max(1.0, double(used - 6));
     range = std::max(2.0, range * 0.6);
-    if (w.norm() < 1e-5 && xi.tail<3>().norm() < 1e-6 && range <= 2.0) {
+    // Converged once the search is narrow and the step moves no point (of a sample spread over
+    // the view) further than `converged_px` in the image.
+    double moved = 0;
+    for (std::size_t i = 0; i < prepared.size(); i += std::max<std::size_t>(1, prepared.size() / 16)) {
+      const Eigen::Vector3d after = pose * prepared[i].point, before = delta.inverse() * after;
+      if (after.z() > 1e-6 && before.z() > 1e-6) moved = std::max(moved, (k.Project(after) - k.Project(before)).norm());
+    }
+    if (range <= 2.0 && moved < o.converged_px) {
       out.converged = true;
       break;
     }
-    out.converged = it + 1 == o.iterations;
   }
   out.camera_from_object = pose;
   Eigen::Matrix<double, 6, 6> cov = last_h.inverse() * last_sigma2;

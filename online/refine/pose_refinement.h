@@ -24,6 +24,9 @@ struct RefineOptions {
   double search_px = 6;    // first search range along the normal; halves down to 2
   double min_cos = 0.85;   // |cos| between the image gradient and the edge normal
   double tukey_px = 2.5;   // Tukey's c: residuals beyond it do not count
+  // Done once the search range is down to 2 px and an iteration moves no point further than
+  // this (steps of a few hundredths of a pixel go on for ever: the edge search's whole pixels).
+  double converged_px = 0.05;
 };
 
 struct RefinedPose {
@@ -32,7 +35,7 @@ struct RefinedPose {
   double rms_px = 0;       // of the points that count
   int inliers = 0;
   double score = 0;        // Steger's score of the points at the refined pose
-  bool converged = false;
+  bool converged = false;  // stopped by converged_px before the last iteration
 };
 
 // `level` is the full-resolution gradient image (camera `k`).
