@@ -279,7 +279,7 @@ int Run(const Options& o) {
         if (o.refine) {
           // The matched view's edge points pulled onto the full-resolution image edges, and the
           // score recomputed there; a match whose edges do not hold up is dropped.
-          fd.rm = RefineMatch(*packs[pi], m, pyramid[0], packs[pi]->camera);
+          fd.rm = RefineMatch(*packs[pi], m, pyramid[0], packs[pi]->camera, {}, kRankingPoints);
           if (fd.rm.pose.score < kept_score) return;
         } else {
           fd.rm.points = MatchEdgePoints(*packs[pi], m);

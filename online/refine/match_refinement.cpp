@@ -41,11 +41,13 @@ int NearestView(const SearchModels& models, int model, const Eigen::Isometry3d& 
   return best;
 }
 
-RefinedMatch RefineMatch(const SearchModels& models, const Match& m, const GradientLevel& level, const CameraIntrinsics& k, const RefineOptions& options) {
+RefinedMatch RefineMatch(const SearchModels& models, const Match& m, const GradientLevel& level, const CameraIntrinsics& k, const RefineOptions& options,
+                         std::size_t max_points) {
   RefinedMatch out;
   out.view = m.view;
   out.points = MatchEdgePoints(models, m);
-  out.pose = RefinePose(out.points, level, k, m.camera_from_object, options);
+  out.on_subset = max_points > 0 && out.points.size() > max_points;
+  out.pose = RefinePose(out.on_subset ? EvenSubset(out.points, max_points) : out.points, level, k, m.camera_from_object, options);
   return out;
 }
 
@@ -217,6 +219,10 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
 }
 
 void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns) {
+  if (r->on_subset) {
+    r->pose = RefinePose(r->points, level, k, r->pose.camera_from_object);
+    r->on_subset = false;
+  }
   RefineFromNearestViews(models, model, level, k, r);
   if (up_turns) RefineTurnsAboutUp(models, model, level, k, r, UpTurnAngles());
   // The pose reported: all iterations, not stopped at the convergence test (its jitter of a

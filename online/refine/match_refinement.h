@@ -26,11 +26,18 @@ struct RefinedMatch {
   RefinedPose pose;
   int view = 0;                   // the view whose edge points gave the final pose
   std::vector<EdgePoint> points;  // those points, their normals as in the image at the pose
+  bool on_subset = false;         // `pose` was refined on an even subset of `points` only
 };
 
-// `level` is the full-resolution gradient image of camera `k`.
+// `level` is the full-resolution gradient image of camera `k`. With `max_points`, the pose is
+// refined on an even subset of at most that many of the view's points (the cheaper refinement
+// that ranks the search's matches; RefineKeptMatch refines the kept ones on all of them).
 RefinedMatch RefineMatch(const SearchModels& models, const Match& m, const GradientLevel& level, const CameraIntrinsics& k,
-                         const RefineOptions& options = {});
+                         const RefineOptions& options = {}, std::size_t max_points = 0);
+
+// The points match-online ranks its search matches' refinements on, at most (views of full
+// resolution have 500-1,000; ranking on 240 of the 300-400 of a half-resolution view lost frames).
+constexpr std::size_t kRankingPoints = 480;
 
 // Up to two rounds: the view nearest to the refined pose, if another, refined from that pose; its
 // result replaces `r` unless it scores lower on the image.
@@ -61,7 +68,8 @@ constexpr int kSearchMatchesPerMatch = 16;
 SearchOptions SearchOptionsForRefinement(const SearchOptions& options);
 
 // What a detection that match-online keeps goes through after RefineMatch (bench_match times the
-// same): RefineFromNearestViews, then with `up_turns` RefineTurnsAboutUp over UpTurnAngles.
+// same): refined on all its points if it was on a subset, RefineFromNearestViews, then with
+// `up_turns` RefineTurnsAboutUp over UpTurnAngles, then a last refinement with all iterations.
 void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns);
 
 }  // namespace protofind

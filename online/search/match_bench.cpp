@@ -147,7 +147,7 @@ int main(int argc, char** argv) {
         // As match-online: every match refined, the best one refined again from its nearest views
         // and (unless --no-up-turns) tried turned about the up axis.
         std::vector<RefinedMatch> all(matches.size());
-        tbb::parallel_for(std::size_t(0), matches.size(), [&](std::size_t i) { all[i] = RefineMatch(models, matches[i], pyramid[0], k); });
+        tbb::parallel_for(std::size_t(0), matches.size(), [&](std::size_t i) { all[i] = RefineMatch(models, matches[i], pyramid[0], k, {}, kRankingPoints); });
         RefinedMatch chosen;
         for (auto& r : all) {
           if (r.pose.score > best) {
