@@ -72,9 +72,11 @@ PY
   --frames 4 --stereo --occlusion 0.2 | sed 's/^/  /'
 echo
 echo "== 7. match-online: the view pack on the scene's stereo pairs (metric scale from the right image)"
+# Up to three places per model: every model of the query votes for each place it finds, not only
+# its best one (a mug-like cylinder of the clutter can be one model's best).
 "$build/online/match-online" --log-level warn --packs "$out/mug_views.h5" --calib "$out/scene/calibration/intrinsics.yml" \
   --stereo-calib "$out/scene/calibration/extrinsics.yml" --right "$out/scene/test/000001/rgb_right" \
-  --input "$out/scene/test/000001/rgb" --num-matches 1 --obj-id 1 --bop "$out/detections.csv" --overlay "$out/overlay" > "$out/detections.jsonl"
+  --input "$out/scene/test/000001/rgb" --num-matches 3 --obj-id 1 --bop "$out/detections.csv" --overlay "$out/overlay" > "$out/detections.jsonl"
 python3 - "$out" <<'PY'
 import json, math, sys
 out = sys.argv[1]
@@ -97,14 +99,18 @@ for f in frames:
     print(f'  frame {f["im_id"]}: {f["detections"]} detections, {f["time_s"]*1000:.0f} ms; truth: the mug {math.dist(t, (0, 0, 0))/1000:.3f} m away, '
           f'true size {true_scale:.3f} x its model')
     for h in f["hypotheses"][:2]:
+        # The hypothesis' strongest member, found among the frame's detections by model and score
+        # (a model may have detections at several places).
+        top = max(h["models"], key=lambda m: m["score"])
         members = {m["model"] for m in h["models"]}
-        best = max((d for d in dets.get(f["frame"], []) if d["model"] in members), key=lambda d: d["score"])
+        best = next(d for d in dets.get(f["frame"], []) if d["model"] == top["model"] and d["score"] == top["score"])
         scale = f'scale {best["stereo"]["scale"]:.3f} +- {best["stereo"]["scale_sigma"]:.3f} ({best["stereo"]["method"]})' if best.get("stereo") else "no stereo scale"
         print(f'    object {h["rank"]}: "{h["label"]}" belief {h["belief"]:.2f}, {h["distance_m"]:.3f} m away (stereo), at ({best["x_px"]:.0f}, {best["y_px"]:.0f}) px, '
               f'supported by {len(members)} model(s); best: {best["model"]}, {scale}')
-    for d in dets.get(f["frame"], []):
-        if d["model"] == scene_model:
-            own.write(json.dumps(d) + "\n")
+    # The scene model's best detection of the frame (one per frame, as the scene holds one mug).
+    mine = [d for d in dets.get(f["frame"], []) if d["model"] == scene_model]
+    if mine:
+        own.write(json.dumps(max(mine, key=lambda d: d["score"])) + "\n")
 print(f'  {summary["frames"]} frames, {summary["detections"]} detections, {summary["time_per_frame_s"]*1000:.0f} ms per frame')
 print(f'  eval of the scene model\'s own detections ({scene_model}; the other models have frames of their own):')
 PY
