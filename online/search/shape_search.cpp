@@ -223,6 +223,7 @@ ResponseMaps MakeResponseMaps(const GradientLevel& level, int margin) {
 }
 
 constexpr double kResponseScale = 25.0;
+constexpr int kPool = 4;  // top-level samples placed and scored exactly per candidate tracked
 constexpr std::size_t kGroup = 10;  // features whose responses (<= 25 each) an 8-bit sum holds
 
 // dst[i] += src[i] for i in [begin, end): the scan's inner loop, built for AVX2 too where the
@@ -577,10 +578,15 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       }
       return kept;
     };
-    // Four times as many as will be tracked, chosen on the samples' scores, each placed on the
-    // best full-resolution pixel of the 3x3 around it (inside the region); then the ones tracked,
-    // chosen on those scores.
-    std::vector<Candidate> kept = select(all, 4 * o.per_place, 4 * o.candidates, o.more_places);
+    // kPool times as many as will be tracked, chosen on the samples' scores, each placed on the
+    // best pixel of the 3x3 around it (inside the region) and scored there exactly: its features
+    // at their own directions (no spread), scaled by 2, on the next finer level, best of the four
+    // pixels it covers there. Then the ones tracked, chosen on those scores. The spread response
+    // maps of a coarse level give any textured place nearly every orientation: among wood-grain
+    // and speckled clutter a plain mug in full view ranked behind 500 samples on them.
+    const int fine = top.level > 0 ? top.level - 1 : -1;
+    const CameraIntrinsics k_fine = models.camera.AtLevel(std::max(0, fine));
+    std::vector<Candidate> kept = select(all, kPool * o.per_place, kPool * o.candidates, o.more_places);
     tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) {
       Candidate& c = kept[i];
       const auto& view = top.views[std::size_t(c.view)];
@@ -604,6 +610,13 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
           }
         }
       c.score = best / (kResponseScale * double(placed.size()));
+      if (fine < 0) return;  // the scan was on the full image already
+      double exact = 0;
+      for (int ey = 0; ey <= 1; ++ey)
+        for (int ex = 0; ex <= 1; ++ex) {
+          exact = std::max(exact, ScoreAt(view.features, pyramid[std::size_t(fine)], k_fine, 2 * c.x + ex, 2 * c.y + ey, c.r, 2.0, 0.0, 0.0));
+        }
+      c.score = exact;
     });
     std::stable_sort(kept.begin(), kept.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
     kept = select(kept, o.per_place, o.candidates, o.more_places);
