@@ -103,12 +103,14 @@ EdgeViewRenderer::EdgeViewRenderer(const Mesh& mesh, const EdgeViewOptions& opti
       }
     }
   }
+  // An edge of exactly two faces; boundary and non-manifold edges are always edges.
+  auto two_face = [&](std::size_t i) { return m.edges[i].f2 >= 0 && uses[i] == 2; };
   // Each two-face edge's unfold (1 where the faces continue flat, -1 where they fold back) and
   // its bend in degrees, with its length, for the facet test.
-  std::vector<double> unfolds(m.edges.size(), -2), bend_two_face, length_two_face;  // -2: boundary
+  std::vector<double> unfolds(m.edges.size()), bend_two_face, length_two_face;
   for (std::size_t i = 0; i < m.edges.size(); ++i) {
-    Edge& e = m.edges[i];
-    if (e.f2 < 0 || uses[i] > 2) continue;
+    if (!two_face(i)) continue;
+    const Edge& e = m.edges[i];
     // The angle between the faces, orientation-free (winding is not trusted).
     const Eigen::Vector3d a = m.mesh.vertices[e.a];
     const Eigen::Vector3d edge_dir = (m.mesh.vertices[e.b] - a).normalized();
@@ -125,10 +127,7 @@ EdgeViewRenderer::EdgeViewRenderer(const Mesh& mesh, const EdgeViewOptions& opti
   }
   m.crease_deg = options.skip_facets ? FacetAwareCreaseDeg(bend_two_face, length_two_face, options.crease_deg) : options.crease_deg;
   const double cos_crease = std::cos(m.crease_deg * M_PI / 180.0);
-  for (std::size_t i = 0; i < m.edges.size(); ++i) {
-    // Boundary or non-manifold edges are always edges.
-    m.edges[i].crease = unfolds[i] < -1.5 || unfolds[i] < cos_crease;
-  }
+  for (std::size_t i = 0; i < m.edges.size(); ++i) m.edges[i].crease = !two_face(i) || unfolds[i] < cos_crease;
 
   // Orientation: faces joined by two-face edges form components; a component whose every edge
   // has two faces and whose faces can be wound consistently is a closed surface, oriented
@@ -162,7 +161,7 @@ EdgeViewRenderer::EdgeViewRenderer(const Mesh& mesh, const EdgeViewOptions& opti
       stack.pop_back();
       for (std::size_t ei : face_edges[f]) {
         const Edge& e = m.edges[ei];
-        if (e.f2 < 0 || uses[ei] != 2) {
+        if (!two_face(ei)) {
           closed = false;
           continue;
         }

@@ -136,12 +136,12 @@ Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const Grad
 constexpr int kTurnReachPx = 12;  // how far PlaceSideways looks for a turned pose
 constexpr std::size_t kTurnsRefined = 4;  // of a round's turns, the ones refined (best sideways fit first)
 
-// One round of RefineTurnsAboutUp: whether a turn replaced `r` (an angle of 0 among `angles_rad`
-// is the control: no turn, which replaces nothing).
-bool TurnRound(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
-               const std::vector<double>& angles_rad, const RefineOptions& options) {
+// One round of RefineTurnsAboutUp, turning about the up axis through `centre` (object frame):
+// whether a turn replaced `r` (an angle of 0 among `angles_rad` is the control: no turn, which
+// replaces nothing).
+bool TurnRound(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Vector3d& centre,
+               RefinedMatch* r, const std::vector<double>& angles_rad, const RefineOptions& options) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
-  const Eigen::Vector3d centre = views[std::size_t(r->view)].centre_m();
   // Each turn placed sideways where an even subset of its edge points (at most 240: the turns
   // are compared with each other on it) fits best (the turn is about the middle of the bounding
   // box, which a handle pulls off the body's axis, so a turned body lands beside the image's).
@@ -199,7 +199,7 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
                         const std::vector<double>& angles_rad, const RefineOptions& options, int max_rounds) {
   // Each round may move the pose sideways by up to kTurnReachPx, all of them together by twice
   // that: a model that fits nowhere here would walk round by round onto whatever fits it better
-  // nearby.
+  // nearby. (Every view of a model looks at the same centre.)
   const Eigen::Vector3d centre = models.models[std::size_t(model)].levels.front().views[std::size_t(r->view)].centre_m();
   const Eigen::Vector2d anchor = k.Project(r->pose.camera_from_object * centre);
   // After the first round, the turns are raced against no turn at all (the pose as it is, placed
@@ -210,7 +210,7 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
   with_control.insert(with_control.end(), angles_rad.begin(), angles_rad.end());
   for (int round = 0; round < max_rounds; ++round) {
     RefinedMatch before = *r;
-    if (!TurnRound(models, model, level, k, r, round == 0 ? angles_rad : with_control, options)) break;
+    if (!TurnRound(models, model, level, k, centre, r, round == 0 ? angles_rad : with_control, options)) break;
     if ((k.Project(r->pose.camera_from_object * centre) - anchor).norm() > 2 * kTurnReachPx) {
       *r = std::move(before);
       break;

@@ -19,7 +19,7 @@ struct Prepared {
 // Where an edge point falls under `pose`, its edge normal there and the projection's Jacobian
 // `du` (d pixel / d camera point); false behind the camera or when the edge is seen end-on.
 bool ProjectEdge(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const Prepared& p, Eigen::Vector3d* c, Eigen::Vector2d* u,
-                             Eigen::Vector2d* n, Eigen::Matrix<double, 2, 3>* du) {
+                 Eigen::Vector2d* n, Eigen::Matrix<double, 2, 3>* du) {
   *c = pose * p.point;
   const double z = c->z();
   if (z <= 1e-6) return false;
@@ -103,6 +103,7 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
     prepared.push_back({p.point_m, start.linear().transpose() * d});
   }
   if (prepared.size() < 6) return out;
+  const EdgeImage image(level);
   Eigen::Isometry3d pose = start;
   double range = o.search_px;
   Eigen::Matrix<double, 6, 6> last_h = Eigen::Matrix<double, 6, 6>::Identity();
@@ -110,7 +111,6 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
   for (int it = 0; it < o.iterations; ++it) {
     // The points' contributions summed in fixed blocks, the blocks in parallel and added in
     // order: the same sums whatever the thread count.
-    const EdgeImage image(level);
     const int r = std::min(kMaxReach, int(std::ceil(range)));
     const double c_t = o.tukey_px * std::max(1.0, range / 3);
     const std::size_t blocks = (prepared.size() + kBlock - 1) / kBlock;
@@ -197,21 +197,22 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
     range = std::max(2.0, range * 0.6);
     // Converged once the search is narrow and the step moves no point (of a sample spread over
     // the view) further than `converged_px` in the image.
-    double moved = 0;
-    for (std::size_t i = 0; i < prepared.size(); i += std::max<std::size_t>(1, prepared.size() / 16)) {
-      const Eigen::Vector3d after = pose * prepared[i].point, before = delta.inverse() * after;
-      if (after.z() > 1e-6 && before.z() > 1e-6) moved = std::max(moved, (k.Project(after) - k.Project(before)).norm());
-    }
-    if (range <= 2.0 && moved < o.converged_px) {
-      out.converged = true;
-      break;
+    if (range <= 2.0) {
+      double moved = 0;
+      for (std::size_t i = 0; i < prepared.size(); i += std::max<std::size_t>(1, prepared.size() / 16)) {
+        const Eigen::Vector3d after = pose * prepared[i].point, before = delta.inverse() * after;
+        if (after.z() > 1e-6 && before.z() > 1e-6) moved = std::max(moved, (k.Project(after) - k.Project(before)).norm());
+      }
+      if (moved < o.converged_px) {
+        out.converged = true;
+        break;
+      }
     }
   }
   out.camera_from_object = pose;
   Eigen::Matrix<double, 6, 6> cov = last_h.inverse() * last_sigma2;
   if (cov.allFinite()) out.covariance = cov;
   // The score at the refined pose: edge points on image edges of their direction.
-  const EdgeImage image(level);
   double sum = 0;
   for (const auto& p : prepared) {
     Eigen::Vector3d c;

@@ -190,16 +190,18 @@ int main(int argc, char** argv) {
     int found1 = 0, found2 = 0, found_plain = 0;
     Stages s1, s2, s_plain;
     double t1 = 1e30, t2 = 1e30, t_plain = 1e30, t_lm = 1e30;
-    for (int pass = 0; pass < repeat; ++pass) {
+    auto keep_fastest = [&](int threads, bool turns, int* found, double* fastest, Stages* stages) {
       Stages s;
-      double t = ours(1, true, &found1, &s);
-      if (t < t1) t1 = t, s1 = s;
-      s = {};
-      t = ours(2, true, &found2, &s);
-      if (t < t2) t2 = t, s2 = s;
-      s = {};
-      t = ours(1, false, &found_plain, &s);
-      if (t < t_plain) t_plain = t, s_plain = s;
+      const double t = ours(threads, turns, found, &s);
+      if (t < *fastest) {
+        *fastest = t;
+        *stages = s;
+      }
+    };
+    for (int pass = 0; pass < repeat; ++pass) {
+      keep_fastest(1, true, &found1, &t1, &s1);
+      keep_fastest(2, true, &found2, &t2, &s2);
+      keep_fastest(1, false, &found_plain, &t_plain, &s_plain);
       t_lm = std::min(t_lm, line2d());
     }
     const double n = double(frames.size());

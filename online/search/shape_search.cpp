@@ -551,8 +551,9 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     auto select = [&](const std::vector<Candidate>& sorted, int per_place, int count, int more_places) {
       std::vector<Candidate> kept;
       std::vector<std::vector<int>> grid(std::size_t(gw * gh));
+      auto cell_of = [&](const Candidate& c) { return std::pair{std::clamp(int(c.x / cell), 0, gw - 1), std::clamp(int(c.y / cell), 0, gh - 1)}; };
       auto near_kept = [&](const Candidate& c, int enough) {
-        const int gx = std::clamp(int(c.x / cell), 0, gw - 1), gy = std::clamp(int(c.y / cell), 0, gh - 1);
+        const auto [gx, gy] = cell_of(c);
         int near = 0;
         for (int cy = std::max(0, gy - 1); cy <= std::min(gh - 1, gy + 1) && near < enough; ++cy)
           for (int cx = std::max(0, gx - 1); cx <= std::min(gw - 1, gx + 1); ++cx)
@@ -563,7 +564,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
         return near;
       };
       auto keep = [&](const Candidate& c) {
-        const int gx = std::clamp(int(c.x / cell), 0, gw - 1), gy = std::clamp(int(c.y / cell), 0, gh - 1);
+        const auto [gx, gy] = cell_of(c);
         grid[std::size_t(gy * gw + gx)].push_back(int(kept.size()));
         kept.push_back(c);
       };
@@ -609,14 +610,15 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
             c.y = fy;
           }
         }
-      c.score = best / (kResponseScale * double(placed.size()));
-      if (fine < 0) return;  // the scan was on the full image already
-      double exact = 0;
+      if (fine < 0) {  // the scan was on the full image already: its score is exact
+        c.score = best / (kResponseScale * double(placed.size()));
+        return;
+      }
+      c.score = 0;
       for (int ey = 0; ey <= 1; ++ey)
         for (int ex = 0; ex <= 1; ++ex) {
-          exact = std::max(exact, ScoreAt(view.features, pyramid[std::size_t(fine)], k_fine, 2 * c.x + ex, 2 * c.y + ey, c.r, 2.0, 0.0, 0.0));
+          c.score = std::max(c.score, ScoreAt(view.features, pyramid[std::size_t(fine)], k_fine, 2 * c.x + ex, 2 * c.y + ey, c.r, 2.0, 0.0, 0.0));
         }
-      c.score = exact;
     });
     std::stable_sort(kept.begin(), kept.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
     kept = select(kept, o.per_place, o.candidates, o.more_places);
