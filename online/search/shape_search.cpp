@@ -224,6 +224,7 @@ ResponseMaps MakeResponseMaps(const GradientLevel& level, int margin) {
 
 constexpr double kResponseScale = 25.0;
 constexpr int kPool = 4;  // top-level samples placed and scored exactly per candidate tracked
+constexpr double kTrackFloor = 0.7;  // x min_score: the exact sample score a candidate needs to be tracked
 constexpr std::size_t kGroup = 10;  // features whose responses (<= 25 each) an 8-bit sum holds
 
 // dst[i] += src[i] for i in [begin, end): the scan's inner loop, built for AVX2 too where the
@@ -621,6 +622,14 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
         }
     });
     std::stable_sort(kept.begin(), kept.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
+    // Samples whose exact score is far under min_score are not tracked: the first level down
+    // drops a candidate under 0.9 min_score, and its best child there scores about as its parent
+    // (on the bench_match frames none under 0.7 min_score and 9 of 924 under min_score reached the
+    // end; they were three quarters of the samples and of the tracking's time).
+    if (fine >= 0) {
+      const auto first_under = std::find_if(kept.begin(), kept.end(), [&](const Candidate& c) { return c.score < kTrackFloor * o.min_score; });
+      kept.erase(first_under, kept.end());
+    }
     kept = select(kept, o.per_place, o.candidates, o.more_places);
     std::vector<Candidate> tracked(kept.size());
     tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) {
