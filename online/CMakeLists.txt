@@ -6,6 +6,8 @@ protofind_target(protofind_online)
 # The matcher's loops: no code here reads errno or floating-point exception flags, and without
 # them sqrt, divisions and compares vectorise.
 target_compile_options(protofind_online PRIVATE -fno-math-errno -fno-trapping-math)
+# ScoreAt's AVX2 and plain paths give the same sums to the bit only if no multiply-add is fused.
+set_source_files_properties(search/shape_search.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 target_link_libraries(protofind_online PUBLIC protofind_formats protofind_common opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs opencv_videoio TBB::tbb)
 
 add_executable(match_online match_online_main.cpp)

@@ -3,6 +3,8 @@
 #include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
 
+#include <immintrin.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -69,7 +71,8 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
           view.features.push_back(feature);
         }
         // An even subset for the position search while tracking (all features score the result).
-        view.sparse = EvenSubset(view.features, kSparseFeatures);
+        view.columns = Columns(view.features);
+        view.sparse = Columns(EvenSubset(view.features, kSparseFeatures));
         l.views.push_back(std::move(view));
       }
       m.levels.push_back(std::move(l));
@@ -104,42 +107,149 @@ Eigen::Matrix3d PlacementRotation(const CameraIntrinsics& k, double x, double y,
   return towards * roll;
 }
 
-double ScoreAt(const std::vector<SearchModels::Feature>& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y,
-               double r, double scale, double min_score, double greediness) {
+SearchModels::FeatureColumns SearchModels::Columns(const std::vector<Feature>& features) {
+  FeatureColumns c;
+  c.count = features.size();
+  const std::size_t padded = (features.size() + kScoreLanes - 1) / kScoreLanes * kScoreLanes;
+  c.dx.assign(padded, 0.f);
+  c.dy.assign(padded, 0.f);
+  c.nx.assign(padded, 0.f);
+  c.ny.assign(padded, 0.f);
+  for (std::size_t i = 0; i < features.size(); ++i) {
+    c.dx[i] = features[i].dx;
+    c.dy[i] = features[i].dy;
+    c.nx[i] = features[i].nx;
+    c.ny[i] = features[i].ny;
+  }
+  return c;
+}
+
+namespace {
+
+// What ScoreAt's inner loop needs: the placement homography, the roll's cos and sin, the
+// direction image and the termination bounds.
+struct ScoreSetup {
+  float h[9];       // row-major
+  float c, s;       // cos and sin of the roll
+  const float* direction;
+  std::size_t stride;  // floats per row of the direction image
+  int w, h_px;
+  double stop_a, stop_b;
+};
+
+ScoreSetup MakeScoreSetup(const GradientLevel& level, const CameraIntrinsics& k, double x, double y, double r, double scale, double n,
+                          double min_score, double greediness) {
   // The view looks at the object centre; a match elsewhere is the same view seen by a camera
   // turned towards (x, y) and rolled by r: features move by that rotation's homography, which
-  // keeps the perspective of off-centre objects right.
-  const Eigen::Matrix3d R = PlacementRotation(k, x, y, r);
-  const int w = level.direction.cols, h = level.direction.rows;
-  const double n = double(features.size());
-  if (n == 0) return 0;
-  double sum = 0;
-  // |cos(feature angle + r - image angle)| as |n_r . g| of unit vectors: no trigonometry per
-  // feature; pixels without direction hold (0, 0).
-  const float c = float(std::cos(r)), s = float(std::sin(r));
-  // PlaceFeature as one homography of the offsets (K R diag(scale / f, scale / f, 1)), in float.
-  Eigen::Matrix3d hd = Eigen::Matrix3d::Zero();
+  // keeps the perspective of off-centre objects right. PlaceFeature as one homography of the
+  // offsets (K R diag(scale / f, scale / f, 1)), in float.
+  Eigen::Matrix3d hd;
   hd << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1;
-  hd = hd * R * Eigen::Vector3d(scale / k.fx, scale / k.fy, 1.0).asDiagonal();
-  const Eigen::Matrix3f H = hd.cast<float>();
-  const double stop_a = n * (1 - greediness) * (min_score - 1), stop_b = (1 - greediness) + greediness * min_score;
-  for (std::size_t j = 0; j < features.size(); ++j) {
-    const auto& f = features[j];
-    const float iz = 1.f / (H(2, 0) * f.dx + H(2, 1) * f.dy + H(2, 2));
-    const float ux = (H(0, 0) * f.dx + H(0, 1) * f.dy + H(0, 2)) * iz, uy = (H(1, 0) * f.dx + H(1, 1) * f.dy + H(1, 2)) * iz;
-    if (ux >= -0.5f && uy >= -0.5f) {
+  hd = hd * PlacementRotation(k, x, y, r) * Eigen::Vector3d(scale / k.fx, scale / k.fy, 1.0).asDiagonal();
+  ScoreSetup q;
+  for (int i = 0; i < 9; ++i) q.h[i] = float(hd(i / 3, i % 3));
+  q.c = float(std::cos(r));
+  q.s = float(std::sin(r));
+  q.direction = level.direction.ptr<float>(0);
+  q.stride = level.direction.step1();
+  q.w = level.direction.cols;
+  q.h_px = level.direction.rows;
+  // HALCON-style termination: safe (the rest all perfect would not reach min_score) blended
+  // with greedy (the rest scoring like those so far would not); in sums, the bound after m
+  // features is stop_a + stop_b m.
+  q.stop_a = n * (1 - greediness) * (min_score - 1);
+  q.stop_b = (1 - greediness) + greediness * min_score;
+  return q;
+}
+
+// The sum of eight lanes, in double, in lane order (both paths).
+double LaneSum(const float* lanes) {
+  double sum = 0;
+  for (std::size_t l = 0; l < SearchModels::kScoreLanes; ++l) sum += double(lanes[l]);
+  return sum;
+}
+
+// One lane after the other. Each feature adds |n_r . g| of its normal rotated by the roll and
+// the unit image gradient at the pixel nearest to where it lands (pixels without direction hold
+// (0, 0)): no trigonometry per feature. The operations are the AVX2 path's, in its order.
+double ScorePlain(const SearchModels::FeatureColumns& f, const ScoreSetup& q) {
+  constexpr std::size_t L = SearchModels::kScoreLanes;
+  float lanes[L] = {};
+  const std::size_t n = f.count, blocks = f.dx.size() / L;
+  double sum = 0;
+  for (std::size_t b = 0; b < blocks; ++b) {
+    for (std::size_t l = 0; l < L; ++l) {
+      const std::size_t i = b * L + l;
+      const float dx = f.dx[i], dy = f.dy[i];
+      const float iz = 1.f / ((q.h[6] * dx + q.h[7] * dy) + q.h[8]);
+      const float ux = ((q.h[0] * dx + q.h[1] * dy) + q.h[2]) * iz, uy = ((q.h[3] * dx + q.h[4] * dy) + q.h[5]) * iz;
+      if (!(ux >= -0.5f && uy >= -0.5f)) continue;
       const int px = int(ux + 0.5f), py = int(uy + 0.5f);
-      if (px < w && py < h) {
-        const float* g = level.direction.ptr<float>(py) + 2 * px;
-        sum += std::abs((c * f.nx - s * f.ny) * g[0] + (s * f.nx + c * f.ny) * g[1]);
-      }
+      if (px < 0 || py < 0 || px >= q.w || py >= q.h_px) continue;
+      const float* g = q.direction + std::size_t(py) * q.stride + 2 * std::size_t(px);
+      const float rnx = q.c * f.nx[i] - q.s * f.ny[i], rny = q.s * f.nx[i] + q.c * f.ny[i];
+      lanes[l] += std::abs(rnx * g[0] + rny * g[1]);
     }
-    // HALCON-style termination: safe (the rest all perfect would not reach min_score) blended
-    // with greedy (the rest scoring like those so far would not); in sums, the bound after j + 1
-    // features is stop_a + stop_b (j + 1).
-    if (sum < stop_a + stop_b * double(j + 1)) return sum / n;
+    sum = LaneSum(lanes);
+    if (sum < q.stop_a + q.stop_b * double(std::min(n, (b + 1) * L))) return sum / double(n);
   }
-  return sum / n;
+  return sum / double(n);
+}
+
+// The same, eight features per instruction: two gathers of the image gradient per block.
+__attribute__((target("avx2"))) double ScoreAvx2(const SearchModels::FeatureColumns& f, const ScoreSetup& q) {
+  constexpr std::size_t L = SearchModels::kScoreLanes;
+  const std::size_t n = f.count, blocks = f.dx.size() / L;
+  const __m256 h0 = _mm256_set1_ps(q.h[0]), h1 = _mm256_set1_ps(q.h[1]), h2 = _mm256_set1_ps(q.h[2]), h3 = _mm256_set1_ps(q.h[3]),
+               h4 = _mm256_set1_ps(q.h[4]), h5 = _mm256_set1_ps(q.h[5]), h6 = _mm256_set1_ps(q.h[6]), h7 = _mm256_set1_ps(q.h[7]),
+               h8 = _mm256_set1_ps(q.h[8]);
+  const __m256 c = _mm256_set1_ps(q.c), s = _mm256_set1_ps(q.s), one = _mm256_set1_ps(1.f), half = _mm256_set1_ps(0.5f),
+               minus_half = _mm256_set1_ps(-0.5f), zero = _mm256_setzero_ps();
+  const __m256 abs_mask = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
+  const __m256i w = _mm256_set1_epi32(q.w), h = _mm256_set1_epi32(q.h_px), minus_one = _mm256_set1_epi32(-1);
+  const __m256i stride = _mm256_set1_epi32(int(q.stride));
+  __m256 acc = _mm256_setzero_ps();
+  alignas(32) float lanes[L];
+  double sum = 0;
+  for (std::size_t b = 0; b < blocks; ++b) {
+    const std::size_t i = b * L;
+    const __m256 dx = _mm256_loadu_ps(f.dx.data() + i), dy = _mm256_loadu_ps(f.dy.data() + i);
+    const __m256 iz = _mm256_div_ps(one, _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(h6, dx), _mm256_mul_ps(h7, dy)), h8));
+    const __m256 ux = _mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(h0, dx), _mm256_mul_ps(h1, dy)), h2), iz);
+    const __m256 uy = _mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(h3, dx), _mm256_mul_ps(h4, dy)), h5), iz);
+    const __m256 inside = _mm256_and_ps(_mm256_cmp_ps(ux, minus_half, _CMP_GE_OQ), _mm256_cmp_ps(uy, minus_half, _CMP_GE_OQ));
+    const __m256i px = _mm256_cvttps_epi32(_mm256_add_ps(ux, half)), py = _mm256_cvttps_epi32(_mm256_add_ps(uy, half));
+    __m256i ok = _mm256_and_si256(_mm256_cmpgt_epi32(px, minus_one), _mm256_cmpgt_epi32(py, minus_one));
+    ok = _mm256_and_si256(ok, _mm256_and_si256(_mm256_cmpgt_epi32(w, px), _mm256_cmpgt_epi32(h, py)));
+    const __m256 mask = _mm256_and_ps(inside, _mm256_castsi256_ps(ok));
+    const __m256i at = _mm256_add_epi32(_mm256_mullo_epi32(py, stride), _mm256_add_epi32(px, px));
+    const __m256 gx = _mm256_mask_i32gather_ps(zero, q.direction, at, mask, 4);
+    const __m256 gy = _mm256_mask_i32gather_ps(zero, q.direction + 1, at, mask, 4);
+    const __m256 nx = _mm256_loadu_ps(f.nx.data() + i), ny = _mm256_loadu_ps(f.ny.data() + i);
+    const __m256 rnx = _mm256_sub_ps(_mm256_mul_ps(c, nx), _mm256_mul_ps(s, ny)), rny = _mm256_add_ps(_mm256_mul_ps(s, nx), _mm256_mul_ps(c, ny));
+    const __m256 v = _mm256_and_ps(_mm256_add_ps(_mm256_mul_ps(rnx, gx), _mm256_mul_ps(rny, gy)), abs_mask);
+    acc = _mm256_add_ps(acc, _mm256_and_ps(v, mask));
+    _mm256_store_ps(lanes, acc);
+    sum = LaneSum(lanes);
+    if (sum < q.stop_a + q.stop_b * double(std::min(n, i + L))) return sum / double(n);
+  }
+  return sum / double(n);
+}
+
+}  // namespace
+
+double ScoreAt(const SearchModels::FeatureColumns& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y, double r,
+               double scale, double min_score, double greediness) {
+  if (features.count == 0) return 0;
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  const ScoreSetup q = MakeScoreSetup(level, k, x, y, r, scale, double(features.count), min_score, greediness);
+  return avx2 ? ScoreAvx2(features, q) : ScorePlain(features, q);
+}
+
+double ScoreAtWithoutSimd(const SearchModels::FeatureColumns& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y,
+                          double r, double scale, double min_score, double greediness) {
+  if (features.count == 0) return 0;
+  return ScorePlain(features, MakeScoreSetup(level, k, x, y, r, scale, double(features.count), min_score, greediness));
 }
 
 namespace {
@@ -272,7 +382,7 @@ bool ViewAllowed(const SearchModels::View& view, const SearchOptions::PoseNarrow
 // The best placement of `features` near (x0, y0) at rotation r: a hill climb over pixels from
 // the 3x3 around (x0, y0), moving to the best neighbour until the centre is best, at most two
 // pixels away.
-Candidate ClimbPlacement(const std::vector<SearchModels::Feature>& features, const GradientLevel& g, const CameraIntrinsics& k, double x0, double y0,
+Candidate ClimbPlacement(const SearchModels::FeatureColumns& features, const GradientLevel& g, const CameraIntrinsics& k, double x0, double y0,
                          double r, double scale, const SearchOptions& o) {
   constexpr int kReach = 2, kSide = 2 * kReach + 3;  // scores memoised on a (2 reach + 3)^2 grid
   double memo[kSide * kSide];
@@ -305,7 +415,7 @@ Candidate ClimbPlacement(const std::vector<SearchModels::Feature>& features, con
 // ClimbPlacement at rotation r and its two neighbouring steps (those inside [roll_lo, roll_hi]),
 // each result handed to `visit`.
 template <class Visit>
-void ClimbNearbyRolls(const std::vector<SearchModels::Feature>& features, const GradientLevel& g, const CameraIntrinsics& k, double x0, double y0,
+void ClimbNearbyRolls(const SearchModels::FeatureColumns& features, const GradientLevel& g, const CameraIntrinsics& k, double x0, double y0,
                       double r, double step, double scale, const SearchOptions& o, double roll_lo, double roll_hi, Visit visit) {
   for (int t = -1; t <= 1; ++t) {
     const double rt = r + t * step;
@@ -338,7 +448,7 @@ Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, co
     }
     if (best.score < 0) return {-1, 0, 0, 0, 0};  // a view with no children: the hierarchy ends
     // The placement found with the subset, scored with all of the view's features.
-    best.score = ScoreAt(level.views[std::size_t(best.view)].features, g, k, best.x, best.y, best.r, 1.0, 0.0, 0.0);
+    best.score = ScoreAt(level.views[std::size_t(best.view)].columns, g, k, best.x, best.y, best.r, 1.0, 0.0, 0.0);
     // As in HALCON, min_score holds on every level (with a margin: coarse levels score a little
     // differently); a candidate under it goes no further.
     if (best.score < 0.9 * o.min_score) return {-1, 0, 0, 0, 0};
@@ -383,7 +493,7 @@ Candidate BestRelative(const SearchModels::Model& m, const CameraIntrinsics& cam
     const double step = 1.0 / std::max(2.0f, view.radius_px);
     ClimbNearbyRolls(view.sparse, g, k, c.x, c.y, c.r, step, 1.0, o, roll_lo, roll_hi, [&](Candidate p) {
       p.view = v;
-      p.score = ScoreAt(view.features, g, k, p.x, p.y, p.r, 1.0, 0.0, 0.0);
+      p.score = ScoreAt(view.columns, g, k, p.x, p.y, p.r, 1.0, 0.0, 0.0);
       if (p.score > best.score) best = p;
     });
   }
@@ -618,7 +728,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       c.score = 0;
       for (int ey = 0; ey <= 1; ++ey)
         for (int ex = 0; ex <= 1; ++ex) {
-          c.score = std::max(c.score, ScoreAt(view.features, pyramid[std::size_t(fine)], k_fine, 2 * c.x + ex, 2 * c.y + ey, c.r, 2.0, 0.0, 0.0));
+          c.score = std::max(c.score, ScoreAt(view.columns, pyramid[std::size_t(fine)], k_fine, 2 * c.x + ex, 2 * c.y + ey, c.r, 2.0, 0.0, 0.0));
         }
     });
     std::stable_sort(kept.begin(), kept.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });

@@ -67,13 +67,22 @@ class SearchModels {
     float nx, ny;        // (cos, sin) of angle
     Eigen::Vector3f point_m;  // object frame
   };
+  // Features as ScoreAt reads them, eight at a time: offsets and normals in separate arrays,
+  // padded to a multiple of kScoreLanes with features of zero normal (which add nothing).
+  struct FeatureColumns {
+    std::vector<float> dx, dy, nx, ny;
+    std::size_t count = 0;  // the real ones
+  };
+  static constexpr std::size_t kScoreLanes = 8;
+  static FeatureColumns Columns(const std::vector<Feature>& features);
   struct View {
     Eigen::Isometry3d camera_from_object;  // looking at the object centre, roll 0
     double distance_m = 0;
     Eigen::Vector3f direction = Eigen::Vector3f::UnitZ();  // object origin -> camera, object frame
     float log_eye_distance = 0;                            // log of that distance in metres
     std::vector<Feature> features;
-    std::vector<Feature> sparse;  // an even subset of at most 320, for the position search
+    FeatureColumns columns;  // of features
+    FeatureColumns sparse;   // of an even subset of at most 320, for the position search
     std::vector<int> children;  // on the next finer stored level
     float radius_px = 0;        // largest feature offset
     // The object centre the view looks at, object frame.
@@ -136,8 +145,13 @@ inline Eigen::Vector2d PlaceFeature(const CameraIntrinsics& k, const Eigen::Matr
 
 // Steger's score of a view's features placed with their centre at (x, y) and rotation r on one
 // gradient level (camera `k`), with `scale` multiplying the feature offsets. Stops early by
-// `greediness` once `min_score` is out of reach, returning the partial score.
-double ScoreAt(const std::vector<SearchModels::Feature>& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y,
-               double r, double scale, double min_score, double greediness);
+// `greediness` once `min_score` is out of reach (tested after every eight features), returning
+// the partial score. Runs eight features at a time with AVX2 where the processor has it, else
+// the same sums one lane after the other (the same result to the bit either way).
+double ScoreAt(const SearchModels::FeatureColumns& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y, double r,
+               double scale, double min_score, double greediness);
+// ScoreAt without AVX2 whatever the processor (for the test that the two agree).
+double ScoreAtWithoutSimd(const SearchModels::FeatureColumns& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y,
+                          double r, double scale, double min_score, double greediness);
 
 }  // namespace protofind

@@ -118,7 +118,7 @@ TEST(ShapeSearch, FindsTheViewPixelAndRotationItWasRenderedFrom) {
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx)
         for (int step = -2; step <= 2; ++step)
-          true_score = std::max(true_score, ScoreAt(models.models[0].levels[0].views[v].features, pyramid[2], k2, (250 + 0.5) / 4 - 0.5 + dx,
+          true_score = std::max(true_score, ScoreAt(models.models[0].levels[0].views[v].columns, pyramid[2], k2, (250 + 0.5) / 4 - 0.5 + dx,
                                                     (200 + 0.5) / 4 - 0.5 + dy, roll + step * 0.01, 1, 0, 0));
     if (angle >= 4.0) {
       EXPECT_GE(m.score, true_score - 0.01) << "view " << v << " matched view " << m.view << " at " << angle << " deg";
@@ -161,6 +161,53 @@ TEST(ShapeSearch, SameMatchesForAnyThreadCountAndNothingOnAnEmptyFrame) {
   }
   const cv::Mat empty(480, 640, CV_8UC3, cv::Scalar(90, 90, 90));
   EXPECT_TRUE(Search(models, BuildGradientPyramid(empty, {4, 10.f}), o).empty());
+}
+
+TEST(ShapeSearch, ScoreAtGivesTheSameScoresWithAndWithoutSimd) {
+  // Every view of the finest stored level at placements around the object, off its edges and
+  // partly outside the image, with and without early termination: the AVX2 path (where the
+  // processor has it) and the plain one agree to the bit, and the score is a mean of |cos|.
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& level = models.models[0].levels[0];
+  Eigen::Isometry3d view;
+  Eigen::Matrix4d t;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) t(r, c) = f.pack.models[0].levels[0].camera_from_object[16 * 3 + std::size_t(4 * r + c)];
+  view.matrix() = t;
+  const auto pyramid = BuildGradientPyramid(f.Frame(view), {4, 10.f});
+  const CameraIntrinsics k = models.camera.AtLevel(level.level);
+  const GradientLevel& g = pyramid[std::size_t(level.level)];
+  Rng rng(5);
+  int compared = 0, terminated = 0, high = 0;
+  for (std::size_t v = 0; v < level.views.size(); v += 3) {
+    const auto& columns = level.views[v].columns;
+    ASSERT_EQ(columns.dx.size() % SearchModels::kScoreLanes, 0u);
+    ASSERT_EQ(columns.count, level.views[v].features.size());
+    for (int trial = 0; trial < 6; ++trial) {
+      const double x = rng.Uniform(-20, g.direction.cols + 20), y = rng.Uniform(-20, g.direction.rows + 20);
+      const double x_near = k.cx + rng.Uniform(-2, 2), y_near = k.cy + rng.Uniform(-2, 2);
+      const double r = rng.Uniform(-0.3, 0.3);
+      for (const auto& [px, py] : {std::pair{x, y}, std::pair{x_near, y_near}}) {
+        for (const auto& [min_score, greediness] : {std::pair{0.0, 0.0}, std::pair{0.7, 0.8}, std::pair{0.9, 0.0}}) {
+          const double a = ScoreAt(columns, g, k, px, py, r, 1.0, min_score, greediness);
+          const double b = ScoreAtWithoutSimd(columns, g, k, px, py, r, 1.0, min_score, greediness);
+          EXPECT_EQ(a, b) << "view " << v << " at " << px << ", " << py;
+          EXPECT_GE(a, 0.0);
+          EXPECT_LE(a, 1.0 + 1e-6);
+          ++compared;
+          if (min_score == 0.0) {
+            high += a > 0.5;
+          } else {
+            terminated += a < ScoreAt(columns, g, k, px, py, r, 1.0, 0.0, 0.0);
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GT(compared, 300);
+  EXPECT_GT(high, 0);        // some placements lie on the object
+  EXPECT_GT(terminated, 0);  // and some stopped early
 }
 
 // The view `v` of the pack's finest level, turned so that the object centre lands at (x, y).
