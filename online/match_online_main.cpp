@@ -266,29 +266,28 @@ int Run(const Options& o) {
       // holds after the turns.
       const double kept_score = o.up_turns ? 0.5 * o.min_refined_score : o.min_refined_score;
       const std::vector<Match> matches = Search(*packs[pi], pyramid, so);
-      std::vector<std::optional<Found>> candidates(matches.size());
-      tbb::parallel_for(std::size_t(0), matches.size(), [&](std::size_t i) {
+      // The matched views' edge points pulled onto the full-resolution image edges, and the
+      // score recomputed there; a match whose edges do not hold up is dropped.
+      std::vector<RefinedMatch> refinements;
+      if (o.refine) refinements = RefineForRanking(*packs[pi], matches, pyramid[0], packs[pi]->camera, options.max_overlap);
+      std::vector<Found> refined;
+      for (std::size_t i = 0; i < matches.size(); ++i) {
         const Match& m = matches[i];
         Found fd;
         fd.pack = pi;
         fd.m = m;
         fd.tracked = tracked;
-        fd.rm.pose.camera_from_object = m.camera_from_object;
-        fd.rm.pose.score = m.score;
-        fd.rm.view = m.view;
         if (o.refine) {
-          // The matched view's edge points pulled onto the full-resolution image edges, and the
-          // score recomputed there; a match whose edges do not hold up is dropped.
-          fd.rm = RefineMatch(*packs[pi], m, pyramid[0], packs[pi]->camera, {}, kRankingPoints);
-          if (fd.rm.pose.score < kept_score) return;
+          if (refinements[i].pose.score < kept_score) continue;
+          fd.rm = std::move(refinements[i]);
         } else {
+          fd.rm.pose.camera_from_object = m.camera_from_object;
+          fd.rm.pose.score = m.score;
+          fd.rm.view = m.view;
           fd.rm.points = MatchEdgePoints(*packs[pi], m);
         }
-        candidates[i] = std::move(fd);
-      });
-      std::vector<Found> refined;
-      for (auto& c : candidates)
-        if (c) refined.push_back(std::move(*c));
+        refined.push_back(std::move(fd));
+      }
       std::stable_sort(refined.begin(), refined.end(), [](const Found& a, const Found& b) {
         return a.m.model != b.m.model ? a.m.model < b.m.model : a.rm.pose.score > b.rm.pose.score;
       });

@@ -51,6 +51,39 @@ RefinedMatch RefineMatch(const SearchModels& models, const Match& m, const Gradi
   return out;
 }
 
+std::vector<RefinedMatch> RefineForRanking(const SearchModels& models, const std::vector<Match>& matches, const GradientLevel& level,
+                                           const CameraIntrinsics& k, double max_overlap) {
+  RefineOptions stage1;
+  stage1.iterations = kRankingFirstIterations;
+  std::vector<RefinedMatch> out(matches.size());
+  tbb::parallel_for(std::size_t(0), matches.size(), [&](std::size_t i) { out[i] = RefineMatch(models, matches[i], level, k, stage1, kRankingPoints); });
+  // The second stage goes on with the search range the first ended with and the iterations it
+  // left: the same steps as one refinement.
+  RefineOptions stage2;
+  double range = stage2.search_px;
+  for (int it = 0; it < kRankingFirstIterations; ++it) range = std::max(2.0, range * 0.6);
+  stage2.search_px = range;
+  stage2.iterations -= kRankingFirstIterations;
+  std::vector<std::size_t> go_on;
+  for (std::size_t i = 0; i < matches.size(); ++i) {
+    if (out[i].pose.converged) continue;
+    bool led = false;
+    for (std::size_t j = 0; j < matches.size() && !led; ++j) {
+      led = j != i && matches[j].model == matches[i].model && out[j].pose.score > out[i].pose.score + kRankingLead && BoxIoU(matches[i].box, matches[j].box) > max_overlap;
+    }
+    if (!led) go_on.push_back(i);
+  }
+  // The second stage searches along the normals the first one derived at the match's pose (as
+  // one refinement would): their 3D tangents from there.
+  tbb::parallel_for(std::size_t(0), go_on.size(), [&](std::size_t j) {
+    RefinedMatch& r = out[go_on[j]];
+    std::vector<EdgePoint> points = r.on_subset ? EvenSubset(r.points, kRankingPoints) : r.points;
+    for (auto& p : points) p.tangent_m = EdgeTangent(k, matches[go_on[j]].camera_from_object, p.point_m, p.normal_rad);
+    r.pose = RefinePose(points, level, k, r.pose.camera_from_object, stage2);
+  });
+  return out;
+}
+
 void RefineFromNearestViews(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                             const RefineOptions& options) {
   RefinedMatch& out = *r;

@@ -35,6 +35,21 @@ struct RefinedMatch {
 RefinedMatch RefineMatch(const SearchModels& models, const Match& m, const GradientLevel& level, const CameraIntrinsics& k,
                          const RefineOptions& options = {}, std::size_t max_points = 0);
 
+// The search's matches refined for ranking (RefineMatch on at most kRankingPoints points), in
+// their order. In two stages: every match is refined for kRankingFirstIterations iterations
+// (until the search range along the normals is down to 2 px); then only those that no overlapping
+// match of the same model (box IoU above `max_overlap`: the ones the ranking's overlap test will
+// compare) outscores by more than kRankingLead go on, exactly as one refinement would. The others
+// keep their first stage's pose and score; the detections kept are refined again on all points
+// (RefineKeptMatch). A match's refinement ranks its view among the matches of the same place
+// (a frame's dozen matches are mostly one object seen from neighbouring views); one far behind
+// after three iterations did not come first on the recall bench (lead 0.05 lost a frame in 240,
+// 0.1 none) and the ranking costs a quarter less.
+constexpr int kRankingFirstIterations = 3;
+constexpr double kRankingLead = 0.1;
+std::vector<RefinedMatch> RefineForRanking(const SearchModels& models, const std::vector<Match>& matches, const GradientLevel& level,
+                                           const CameraIntrinsics& k, double max_overlap);
+
 // The points match-online ranks its search matches' refinements on, at most (views of full
 // resolution have 500-1,000; ranking on 240 of the 300-400 of a half-resolution view lost frames).
 constexpr std::size_t kRankingPoints = 480;

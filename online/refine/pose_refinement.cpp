@@ -86,21 +86,25 @@ constexpr int kMaxReach = 32;
 
 }  // namespace
 
+Eigen::Vector3d EdgeTangent(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const Eigen::Vector3d& point_m, double normal_rad) {
+  const Eigen::Vector3d c = pose * point_m;
+  if (c.z() <= 1e-6) return Eigen::Vector3d::Zero();
+  Eigen::Matrix<double, 2, 3> j;
+  j << k.fx / c.z(), 0, -k.fx * c.x() / (c.z() * c.z()), 0, k.fy / c.z(), -k.fy * c.y() / (c.z() * c.z());
+  const Eigen::Vector2d t2(-std::sin(normal_rad), std::cos(normal_rad));
+  return pose.linear().transpose() * (j.transpose() * (j * j.transpose()).inverse() * t2);
+}
+
 RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Isometry3d& start,
                        const RefineOptions& o) {
   RefinedPose out;
   out.camera_from_object = start;
-  // Each point's edge tangent in 3D: the direction, across the viewing ray, that projects onto
-  // the edge's image tangent at the start pose.
+  // Each point's edge tangent in 3D: its own, or the direction, across the viewing ray, that
+  // projects onto the edge's image tangent at the start pose.
   std::vector<Prepared> prepared;
   for (const auto& p : points) {
-    const Eigen::Vector3d c = start * p.point_m;
-    if (c.z() <= 1e-6) continue;
-    Eigen::Matrix<double, 2, 3> j;
-    j << k.fx / c.z(), 0, -k.fx * c.x() / (c.z() * c.z()), 0, k.fy / c.z(), -k.fy * c.y() / (c.z() * c.z());
-    const Eigen::Vector2d t2(-std::sin(p.normal_rad), std::cos(p.normal_rad));
-    const Eigen::Vector3d d = j.transpose() * (j * j.transpose()).inverse() * t2;
-    prepared.push_back({p.point_m, start.linear().transpose() * d});
+    if ((start * p.point_m).z() <= 1e-6) continue;
+    prepared.push_back({p.point_m, p.tangent_m.isZero() ? EdgeTangent(k, start, p.point_m, p.normal_rad) : p.tangent_m});
   }
   if (prepared.size() < 6) return out;
   const EdgeImage image(level);

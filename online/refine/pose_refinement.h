@@ -17,7 +17,15 @@ namespace protofind {
 struct EdgePoint {
   Eigen::Vector3d point_m;  // object frame
   double normal_rad = 0;    // the edge normal's direction in the image at the start pose
+  // Object frame: a direction along the edge (EdgeTangent at the pose normal_rad belongs to);
+  // zero: derived from normal_rad at the start pose. A refinement that goes on from where another
+  // stopped gives it, so that it searches along the same normals.
+  Eigen::Vector3d tangent_m = Eigen::Vector3d::Zero();
 };
+
+// The 3D direction (object frame), across the viewing ray, that projects under `pose` onto the
+// image edge tangent of an edge point with normal `normal_rad` there, one pixel long.
+Eigen::Vector3d EdgeTangent(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const Eigen::Vector3d& point_m, double normal_rad);
 
 struct RefineOptions {
   int iterations = 10;

@@ -124,7 +124,7 @@ int main(int argc, char** argv) {
 
     // Ours: the search and the refinement of its best match, as match-online runs them.
     struct Stages {
-      double pyramid = 0, search = 0, refine = 0;
+      double pyramid = 0, search = 0, refine = 0, ranking = 0;  // ranking: the part of refine before RefineKeptMatch
     };
     auto ours = [&](int threads, bool turns, int* found, Stages* stages) {
       tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
@@ -146,8 +146,8 @@ int main(int argc, char** argv) {
         t = std::chrono::steady_clock::now();
         // As match-online: every match refined, the best one refined again from its nearest views
         // and (unless --no-up-turns) tried turned about the up axis.
-        std::vector<RefinedMatch> all(matches.size());
-        tbb::parallel_for(std::size_t(0), matches.size(), [&](std::size_t i) { all[i] = RefineMatch(models, matches[i], pyramid[0], k, {}, kRankingPoints); });
+        std::vector<RefinedMatch> all = RefineForRanking(models, matches, pyramid[0], k, o.max_overlap);
+        stages->ranking += Seconds(t);
         RefinedMatch chosen;
         for (auto& r : all) {
           if (r.pose.score > best) {
@@ -212,8 +212,9 @@ int main(int argc, char** argv) {
     std::printf("match-online --no-up-turns, 1 thread: %.1f ms per frame, recall %.3f (%.1fx LINE-2D's speed; refinement %.1f ms)\n", 1000 * t_plain,
                 found_plain / n, t_lm / t_plain, 1000 * s_plain.refine / n);
     for (const auto& [threads, s] : {std::pair{1, s1}, std::pair{2, s2}}) {
-      std::printf("  stages on %d thread%s, ms per frame: pyramid %.1f, search %.1f, refinement %.1f\n", threads, threads > 1 ? "s" : "",
-                  1000 * s.pyramid / n, 1000 * s.search / n, 1000 * s.refine / n);
+      std::printf("  stages on %d thread%s, ms per frame: pyramid %.1f, search %.1f, refinement %.1f (ranking the matches %.1f, the kept one %.1f)\n",
+                  threads, threads > 1 ? "s" : "", 1000 * s.pyramid / n, 1000 * s.search / n, 1000 * s.refine / n, 1000 * s.ranking / n,
+                  1000 * (s.refine - s.ranking) / n);
     }
     return 0;
   } catch (const std::exception& e) {

@@ -356,5 +356,52 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
     }
 }
 
+TEST(MatchRefinement, RankingInTwoStagesGoesOnAsOneRefinementAndStopsOnlyTheFarBehind) {
+  // The teapot at a view of the pack, searched with the matches the refinement ranks (16,
+  // overlapping ones too): the matches that go on to the second stage end where one refinement
+  // of them ends, to the bit; the ones another overlapping match leads by more than
+  // kRankingLead after the first stage keep that stage's pose.
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = models.models[0].levels.front();
+  const Eigen::Isometry3d truth = finest.views[finest.views.size() / 3].camera_from_object;
+  const auto pyramid = BuildGradientPyramid(f.Frame(truth), {4, 10.f});
+  SearchOptions o;
+  o.min_score = 0.5;
+  const std::vector<Match> matches = Search(models, pyramid, SearchOptionsForRefinement(o));
+  ASSERT_GE(matches.size(), 3u);
+  const CameraIntrinsics& k = f.range.camera;
+  // No overlap counts above 1: every match goes on.
+  const auto all = RefineForRanking(models, matches, pyramid[0], k, 1.0);
+  ASSERT_EQ(all.size(), matches.size());
+  for (std::size_t i = 0; i < matches.size(); ++i) {
+    const RefinedMatch one = RefineMatch(models, matches[i], pyramid[0], k, {}, kRankingPoints);
+    EXPECT_TRUE(one.pose.camera_from_object.matrix() == all[i].pose.camera_from_object.matrix()) << "match " << i;
+    EXPECT_EQ(one.pose.score, all[i].pose.score) << "match " << i;
+  }
+  // Every overlap counts: those led by more than kRankingLead stop after the first stage.
+  RefineOptions first;
+  first.iterations = kRankingFirstIterations;
+  const auto ranked = RefineForRanking(models, matches, pyramid[0], k, 0.0);
+  std::vector<RefinedMatch> stage1;
+  for (const auto& m : matches) stage1.push_back(RefineMatch(models, m, pyramid[0], k, first, kRankingPoints));
+  int stopped = 0;
+  for (std::size_t i = 0; i < matches.size(); ++i) {
+    bool led = false;
+    for (std::size_t j = 0; j < matches.size(); ++j) {
+      led = led || (j != i && stage1[j].pose.score > stage1[i].pose.score + kRankingLead && BoxIoU(matches[i].box, matches[j].box) > 0.0);
+    }
+    const RefinedMatch& expected = led || stage1[i].pose.converged ? stage1[i] : all[i];
+    EXPECT_TRUE(expected.pose.camera_from_object.matrix() == ranked[i].pose.camera_from_object.matrix()) << "match " << i << (led ? " (led)" : "");
+    stopped += led;
+  }
+  EXPECT_GT(stopped, 0) << "some of the matches should be far behind another at the same place";
+  // The best match is one of those that went on, and the best of all.
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < ranked.size(); ++i) best = ranked[i].pose.score > ranked[best].pose.score ? i : best;
+  EXPECT_EQ(ranked[best].pose.score, all[best].pose.score);
+  for (const auto& r : all) EXPECT_LE(r.pose.score, ranked[best].pose.score + 1e-12);
+}
+
 }  // namespace
 }  // namespace protofind
