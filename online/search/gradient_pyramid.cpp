@@ -29,7 +29,7 @@ constexpr float kBinBorderTan[4] = {0.19891237f, 0.66817864f, 1.49660576f, 5.027
 // One row: from the channels' Sobel responses (planar, `C` of them) to magnitude, unit
 // direction and bin. Branch-free loops over plain arrays, so that they vectorise.
 template <int C>
-void GradientRow(const short* const* gx, const short* const* gy, int cols, float min_squared, float* __restrict scratch, float* __restrict magnitude,
+__attribute__((target_clones("avx2", "default"))) void GradientRow(const short* const* gx, const short* const* gy, int cols, float min_squared, float* __restrict scratch, float* __restrict magnitude,
                  float* __restrict direction, uchar* __restrict bins) {
   float* __restrict ux = scratch;
   float* __restrict uy = scratch + cols;
@@ -131,15 +131,16 @@ std::vector<GradientLevel> BuildGradientPyramid(const cv::Mat& image, const Grad
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
     throw InputError("gradient pyramid: expected an 8-bit grey or BGR image, got type " + std::to_string(image.type()));
   }
-  std::vector<GradientLevel> out;
-  cv::Mat current = image;
-  for (int l = 0; l < options.levels; ++l) {
-    out.push_back(Gradients(current, options.min_contrast));
-    if (current.cols / 2 < 8 || current.rows / 2 < 8) break;
+  // The images first (each level's from the one before), then their gradients, all levels at
+  // once: the coarse levels' few bands of rows would leave threads idle one after the other.
+  std::vector<cv::Mat> images = {image};
+  while (int(images.size()) < options.levels && images.back().cols / 2 >= 8 && images.back().rows / 2 >= 8) {
     cv::Mat next;
-    cv::pyrDown(current, next);
-    current = next;
+    cv::pyrDown(images.back(), next);
+    images.push_back(next);
   }
+  std::vector<GradientLevel> out(images.size());
+  tbb::parallel_for(std::size_t(0), images.size(), [&](std::size_t l) { out[l] = Gradients(images[l], options.min_contrast); });
   return out;
 }
 
