@@ -168,6 +168,9 @@ Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const Grad
 
 constexpr int kTurnReachPx = 12;  // how far PlaceSideways looks for a turned pose
 constexpr std::size_t kTurnsRefined = 4;  // of a round's turns, the ones refined (best sideways fit first)
+// How far under the pose's score the best turn's (refined on its subset) may fall and still be
+// refined on all points: 0.05 changed no result on the recall bench, 0.02 lost a frame in 240.
+constexpr double kTurnShortfall = 0.05;
 
 // One round of RefineTurnsAboutUp, turning about the up axis through `centre` (object frame):
 // whether a turn replaced `r` (an angle of 0 among `angles_rad` is the control: no turn, which
@@ -218,6 +221,9 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
     if (turns[i].pose.score > turns[best].pose.score) best = i;
   }
   if (turns.empty() || turns[best].pose.score <= 0 || angles_rad[best] == 0) return false;  // nothing, or no turn (the control) won
+  // A best turn that scores well under the pose as it is (on its subset: within a few hundredths
+  // of the score on all points) would lose: not refined further.
+  if (turns[best].pose.score + kTurnShortfall < r->pose.score) return false;
   RefinedMatch& best_turn = turns[best];
   best_turn.pose = RefinePose(best_turn.points, level, k, best_turn.pose.camera_from_object, options);
   RefineFromNearestViews(models, model, level, k, &best_turn, options);
