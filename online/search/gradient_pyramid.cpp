@@ -3,6 +3,7 @@
 #include <opencv2/imgproc.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
 
 #include <cmath>
 
@@ -131,16 +132,20 @@ std::vector<GradientLevel> BuildGradientPyramid(const cv::Mat& image, const Grad
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
     throw InputError("gradient pyramid: expected an 8-bit grey or BGR image, got type " + std::to_string(image.type()));
   }
-  // The images first (each level's from the one before), then their gradients, all levels at
-  // once: the coarse levels' few bands of rows would leave threads idle one after the other.
+  // The full image's gradients while the coarser images are made, then the coarser levels'
+  // gradients all at once: their few bands of rows would leave threads idle one after the other.
   std::vector<cv::Mat> images = {image};
+  std::vector<GradientLevel> out(1);
+  tbb::task_group finest;
+  finest.run([&] { out[0] = Gradients(image, options.min_contrast); });
   while (int(images.size()) < options.levels && images.back().cols / 2 >= 8 && images.back().rows / 2 >= 8) {
     cv::Mat next;
     cv::pyrDown(images.back(), next);
     images.push_back(next);
   }
-  std::vector<GradientLevel> out(images.size());
-  tbb::parallel_for(std::size_t(0), images.size(), [&](std::size_t l) { out[l] = Gradients(images[l], options.min_contrast); });
+  out.resize(images.size());
+  tbb::parallel_for(std::size_t(1), images.size(), [&](std::size_t l) { out[l] = Gradients(images[l], options.min_contrast); });
+  finest.wait();
   return out;
 }
 
