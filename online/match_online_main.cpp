@@ -126,21 +126,33 @@ void CheckCamera(const CameraIntrinsics& pack, const CameraIntrinsics& calib, co
   }
 }
 
-void DrawOverlay(cv::Mat* image, const SearchModels& models, const Match& m) {
-  const auto& model = models.models[std::size_t(m.model)];
-  const auto& view = model.levels.front().views[std::size_t(m.view)];
-  const double scale = std::pow(2.0, model.levels.front().level);
-  const CameraIntrinsics& k = models.camera;
-  const Eigen::Matrix3d r = PlacementRotation(k, m.x, m.y, m.rotation_rad);
-  for (const auto& f : view.features) {
-    const Eigen::Vector2d u = PlaceFeature(k, r, f, scale);
-    const cv::Point2d p(u.x(), u.y());
-    cv::circle(*image, p, std::max(1, int(scale / 2)), {40, 230, 40}, cv::FILLED, cv::LINE_AA);
+// A detection's edge points at its reported pose (the refined one, or the search's).
+void DrawDetection(cv::Mat* image, const CameraIntrinsics& k, const RefinedMatch& rm) {
+  for (const auto& p : rm.points) {
+    const Eigen::Vector3d c = rm.pose.camera_from_object * p.point_m;
+    if (c.z() <= 1e-6) continue;
+    const Eigen::Vector2d u = k.Project(c);
+    cv::circle(*image, cv::Point2d(u.x(), u.y()), 1, {40, 230, 40}, cv::FILLED, cv::LINE_AA);
   }
-  cv::rectangle(*image, m.box, {0, 200, 255}, 1);
-  char text[160];
-  std::snprintf(text, sizeof(text), "%s %.2f", model.name.c_str(), m.score);
-  cv::putText(*image, text, {int(m.box.x), std::max(12, int(m.box.y) - 4)}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 200, 255}, 1, cv::LINE_AA);
+}
+
+// A hypothesis: its strongest member's box, brighter for the chosen one of its label, and a label
+// (label, belief, distance, models) unless it would cover one in `labels` (those drawn already).
+void DrawHypothesis(cv::Mat* image, const Hypothesis& h, bool chosen, std::vector<cv::Rect>* labels) {
+  const cv::Scalar colour = chosen ? cv::Scalar(0, 220, 255) : cv::Scalar(0, 140, 170);
+  cv::rectangle(*image, h.box, colour, chosen ? 2 : 1);
+  char text[200];
+  std::snprintf(text, sizeof(text), "%s %.2f, %.2f m, %zu model%s", h.label.c_str(), h.belief, h.t_m.norm(), h.detections.size(),
+                h.detections.size() == 1 ? "" : "s");
+  int baseline = 0;
+  const cv::Size size = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &baseline);
+  const cv::Point at(int(h.box.x), std::max(12, int(h.box.y) - 4));
+  const cv::Rect area(at.x, at.y - size.height, size.width, size.height + baseline);
+  for (const auto& other : *labels)
+    if ((other & area).area() > 0) return;
+  labels->push_back(area);
+  cv::putText(*image, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 3, cv::LINE_AA);
+  cv::putText(*image, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.45, colour, 1, cv::LINE_AA);
 }
 
 int Run(const Options& o) {
@@ -406,7 +418,7 @@ int Run(const Options& o) {
       if (sc.ok) d.scale = sc.scale;
       d.time_s = seconds;
       bop.push_back(d);
-      if (!overlay.empty()) DrawOverlay(&overlay, *packs[pi], m);
+      if (!overlay.empty()) DrawDetection(&overlay, packs[pi]->camera, found[fi].rm);
       total++;
     }
     // Models of one query that agree on an object: hypotheses, and which models support them.
@@ -435,6 +447,13 @@ int Run(const Options& o) {
       hyps.push_back({{"rank", hi + 1}, {"label", h.label}, {"belief", h.belief}, {"chosen", belief.chosen.at(h.label) == int(hi)},
                       {"t_m", {h.t_m.x(), h.t_m.y(), h.t_m.z()}}, {"distance_m", h.t_m.norm()},
                       {"box", {h.box.x, h.box.y, h.box.width, h.box.height}}, {"models", members}});
+    }
+    if (!overlay.empty()) {
+      std::vector<cv::Rect> labels;
+      for (std::size_t hi = 0; hi < belief.hypotheses.size(); ++hi) {  // strongest first: their labels win the space
+        const Hypothesis& h = belief.hypotheses[hi];
+        DrawHypothesis(&overlay, h, belief.chosen.at(h.label) == int(hi), &labels);
+      }
     }
     nlohmann::json support = nlohmann::json::object();
     for (const auto& [model, ok] : belief.model_supports) support[model_names[std::size_t(model)]] = ok;

@@ -102,11 +102,10 @@ for f in frames:
         # The hypothesis' strongest member, found among the frame's detections by model and score
         # (a model may have detections at several places).
         top = max(h["models"], key=lambda m: m["score"])
-        members = {m["model"] for m in h["models"]}
         best = next(d for d in dets.get(f["frame"], []) if d["model"] == top["model"] and d["score"] == top["score"])
         scale = f'scale {best["stereo"]["scale"]:.3f} +- {best["stereo"]["scale_sigma"]:.3f} ({best["stereo"]["method"]})' if best.get("stereo") else "no stereo scale"
         print(f'    object {h["rank"]}: "{h["label"]}" belief {h["belief"]:.2f}, {h["distance_m"]:.3f} m away (stereo), at ({best["x_px"]:.0f}, {best["y_px"]:.0f}) px, '
-              f'supported by {len(members)} model(s); best: {best["model"]}, {scale}')
+              f'supported by {len(h["models"])} model(s); best: {best["model"]}, {scale}')
     # The scene model's best detection of the frame (one per frame, as the scene holds one mug).
     mine = [d for d in dets.get(f["frame"], []) if d["model"] == scene_model]
     if mine:
