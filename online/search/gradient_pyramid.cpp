@@ -135,17 +135,18 @@ std::vector<GradientLevel> BuildGradientPyramid(const cv::Mat& image, const Grad
   // The full image's gradients while the coarser images are made, then the coarser levels'
   // gradients all at once: their few bands of rows would leave threads idle one after the other.
   std::vector<cv::Mat> images = {image};
-  std::vector<GradientLevel> out(1);
+  GradientLevel full;
   tbb::task_group finest;
-  finest.run([&] { out[0] = Gradients(image, options.min_contrast); });
+  finest.run([&] { full = Gradients(image, options.min_contrast); });
   while (int(images.size()) < options.levels && images.back().cols / 2 >= 8 && images.back().rows / 2 >= 8) {
     cv::Mat next;
     cv::pyrDown(images.back(), next);
     images.push_back(next);
   }
-  out.resize(images.size());
+  std::vector<GradientLevel> out(images.size());
   tbb::parallel_for(std::size_t(1), images.size(), [&](std::size_t l) { out[l] = Gradients(images[l], options.min_contrast); });
   finest.wait();
+  out[0] = std::move(full);
   return out;
 }
 
