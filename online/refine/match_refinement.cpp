@@ -281,7 +281,7 @@ SearchOptions SearchOptionsForRefinement(const SearchOptions& options) {
 const std::vector<double>& UpTurnAngles() {
   static const std::vector<double> turns = [] {
     std::vector<double> t;
-    for (double deg : {8.0, 16.0, 24.0, 32.0, 40.0, 48.0}) {
+    for (int deg = 8; deg <= 96; deg += 8) {
       t.push_back(-deg * M_PI / 180);
       t.push_back(deg * M_PI / 180);
     }

@@ -71,7 +71,10 @@ constexpr int kTurnRounds = 5;
 void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                         const std::vector<double>& angles_rad, const RefineOptions& options = {}, int max_rounds = kTurnRounds);
 
-// The turns match-online tries (unless --no-up-turns): +-8 to 48 degrees in steps of 8, in radians.
+// The turns match-online tries (unless --no-up-turns): +-8 to 96 degrees in steps of 8, in radians
+// (a mug refined 70-80 degrees off, its handle on the wrong side, came back only in one round
+// reaching that far: to 48 degrees the first round's best turn led further off, and the next
+// round stopped there).
 const std::vector<double>& UpTurnAngles();
 
 // The search options match-online (and bench_match) search with when the matches are refined:

@@ -325,9 +325,9 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
   auto angle_deg = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
     return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / M_PI;
   };
-  // 20 degrees: one round of turns; 80: beyond the largest turn (48), so rounds from where the
-  // first one leads.
-  for (const double deg : {20.0, 80.0})
+  // 20 and 80 degrees: one round of turns; 140: beyond the largest turn (96), so rounds from
+  // where the first one leads.
+  for (const double deg : {20.0, 80.0, 140.0})
     for (std::size_t v : {finest.views.size() / 4, finest.views.size() / 2}) {
       const Eigen::Isometry3d truth = finest.views[v].camera_from_object;
       const auto pyramid = BuildGradientPyramid(f.Frame(truth), {1, 10.f});
@@ -345,7 +345,7 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
       r.pose = RefinePose(r.points, pyramid[0], f.range.camera, start);
       const double local = angle_deg(r.pose.camera_from_object, truth);
       EXPECT_GT(local, 8.0) << "view " << v << ", " << deg << " deg: the local refinement alone should stay far off";
-      if (deg > 48) {
+      if (deg > 96) {
         RefinedMatch one_round = r;
         RefineTurnsAboutUp(models, 0, pyramid[0], f.range.camera, &one_round, UpTurnAngles(), {}, 1);
         EXPECT_GT(angle_deg(one_round.pose.camera_from_object, truth), 8.0) << "view " << v << ": one round cannot turn " << deg << " deg";
