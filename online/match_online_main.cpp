@@ -126,6 +126,21 @@ void CheckCamera(const CameraIntrinsics& pack, const CameraIntrinsics& calib, co
   }
 }
 
+// The image box of a detection's edge points at its pose.
+cv::Rect2d PointsBox(const CameraIntrinsics& k, const RefinedMatch& rm) {
+  double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+  for (const auto& p : rm.points) {
+    const Eigen::Vector3d c = rm.pose.camera_from_object * p.point_m;
+    if (c.z() <= 1e-6) continue;
+    const Eigen::Vector2d u = k.Project(c);
+    x0 = std::min(x0, u.x());
+    y0 = std::min(y0, u.y());
+    x1 = std::max(x1, u.x());
+    y1 = std::max(y1, u.y());
+  }
+  return x1 < x0 ? cv::Rect2d() : cv::Rect2d(x0, y0, std::max(1.0, x1 - x0), std::max(1.0, y1 - y0));
+}
+
 // A detection's edge points at its reported pose (the refined one, or the search's).
 void DrawDetection(cv::Mat* image, const CameraIntrinsics& k, const RefinedMatch& rm) {
   for (const auto& p : rm.points) {
@@ -318,9 +333,20 @@ int Run(const Options& o) {
           Found& fd = out[i];
           RefineKeptMatch(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &fd.rm, o.up_turns);
         });
+        // Boxes of the edge points at the refined poses; two matches of one model that converged
+        // onto one object (their search boxes overlapped too little for the overlap test) keep
+        // the stronger one, so that a model votes once per object.
+        for (auto& fd : out) fd.m.box = PointsBox(packs[pi]->camera, fd.rm);
+        std::stable_sort(out.begin(), out.end(), [](const Found& a, const Found& b) {
+          return a.m.model != b.m.model ? a.m.model < b.m.model : a.rm.pose.score > b.rm.pose.score;
+        });
         std::vector<Found> kept;
-        for (auto& fd : out)
-          if (fd.rm.pose.score >= o.min_refined_score) kept.push_back(std::move(fd));
+        for (auto& fd : out) {
+          if (fd.rm.pose.score < o.min_refined_score) continue;
+          bool overlaps = false;
+          for (const auto& k : kept) overlaps = overlaps || (k.m.model == fd.m.model && BoxIoU(k.m.box, fd.m.box) > options.max_overlap);
+          if (!overlaps) kept.push_back(std::move(fd));
+        }
         out = std::move(kept);
       }
       for (auto& fd : out) {
@@ -542,7 +568,7 @@ int main(int argc, char** argv) {
                   ->capture_default_str()
                   ->check(CLI::Range(0.0, 1.0));
               app.add_flag("--up-turns,!--no-up-turns", o->up_turns,
-                           "try each kept detection turned about the model's up axis (+-8 to 48 deg) and keep the best refined one: "
+                           "try each kept detection turned about the model's up axis (+-8 to 96 deg) and keep the best refined one: "
                            "the turn of a mug's handle (on by default; a few ms per detection)");
               app.add_flag("--track", o->track, "narrow each frame's search around the last frame's objects (about +-10%); the full range when lost");
               app.add_flag("--side-by-side", o->side_by_side, "each --input frame holds the left and the right image side by side (needs --stereo-calib)");

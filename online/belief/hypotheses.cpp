@@ -20,8 +20,14 @@ bool Agree(const ObjectDetection& a, const ObjectDetection& b, double focal_px, 
   const double za = a.t_m.z(), zb = b.t_m.z();
   if (!(za > 0 && zb > 0)) return false;
   if (a.metric && b.metric) {
+    // Across the line of sight within a share of the object's size; along it within the larger
+    // of that and a share of the distance (each model's stereo scale, and so its depth, is
+    // measured on its own edges: on the demo's mug they spread over 0.84-0.94 m).
     const double size = std::max(std::hypot(a.box.width, a.box.height) * za, std::hypot(b.box.width, b.box.height) * zb) / focal_px;
-    return (a.t_m - b.t_m).norm() <= o.metric_tolerance * size;
+    const Eigen::Vector3d sight = (a.t_m + b.t_m).normalized(), d = a.t_m - b.t_m;
+    const double along = d.dot(sight), across = (d - along * sight).norm();
+    const double distance = 0.5 * (a.t_m.norm() + b.t_m.norm());
+    return across <= o.metric_tolerance * size && std::abs(along) <= std::max(o.metric_tolerance * size, o.metric_depth_tolerance * distance);
   }
   const double ratio = std::max(a.t_m.norm(), b.t_m.norm()) / std::min(a.t_m.norm(), b.t_m.norm());
   return ratio <= o.max_distance_ratio;

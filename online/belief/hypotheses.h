@@ -36,7 +36,8 @@ struct Hypothesis {
 
 struct BeliefOptions {
   double min_overlap = 0.3;           // intersection over the smaller box
-  double metric_tolerance = 0.3;      // of the object's size (its box at its depth), between metric positions
+  double metric_tolerance = 0.3;      // of the object's size (its box at its depth), between metric positions across the line of sight
+  double metric_depth_tolerance = 0.08;  // of the distance, between metric positions along it (stereo scales of models differ by that much)
   double max_distance_ratio = 1.35;   // between monocular distances (models differ in size by up to this)
 };
 

@@ -46,6 +46,13 @@ TEST(Hypotheses, PositionsMustAgreeIn3DNotOnlyInTheImage) {
   // Same image box, but 25 cm apart in depth (stereo): two objects one behind the other.
   std::vector<ObjectDetection> dets = {Det(0, 0.9, {300, 200, 50, 60}, {0, 0, 1.0}, true), Det(1, 0.8, {300, 200, 50, 60}, {0, 0, 1.25}, true)};
   EXPECT_EQ(GroupHypotheses(dets, kModels, 525).hypotheses.size(), 2u);
+  // 6% apart in depth: what two models' stereo scales differ by; one object. But as far apart
+  // across the line of sight (half the object's size): two.
+  dets[1].t_m = {0, 0, 1.06};
+  EXPECT_EQ(GroupHypotheses(dets, kModels, 525).hypotheses.size(), 1u);
+  dets[1].t_m = {0.06, 0, 1.0};
+  EXPECT_EQ(GroupHypotheses(dets, kModels, 525).hypotheses.size(), 2u);
+  dets[1].t_m = {0, 0, 1.25};
   // Monocular: a 25% farther match is what a 25% larger model gives: it agrees; 60% does not.
   dets[0].metric = dets[1].metric = false;
   EXPECT_EQ(GroupHypotheses(dets, kModels, 525).hypotheses.size(), 1u);
