@@ -168,6 +168,10 @@ Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const Grad
 
 constexpr int kTurnReachPx = 12;  // how far PlaceSideways looks for a turned pose
 constexpr std::size_t kTurnsRefined = 4;  // of a round's turns, the ones refined (best sideways fit first)
+// The points a turn is placed sideways with (an even subset; its refinement uses 240). On the
+// recall bench 60, 120, 160 and 240 gave recall sums of 6.40, 6.73, 6.47 and 6.63 of 8: within
+// its noise but for 60; 120 for the time (24 turns a round).
+constexpr std::size_t kTurnFitPoints = 120;
 // How far under the pose's score the best turn's (refined on its subset) may fall and still be
 // refined on all points: 0.05 changed no result on the recall bench, 0.02 lost a frame in 240.
 constexpr double kTurnShortfall = 0.05;
@@ -178,13 +182,13 @@ constexpr double kTurnShortfall = 0.05;
 bool TurnRound(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Vector3d& centre,
                RefinedMatch* r, const std::vector<double>& angles_rad, const RefineOptions& options) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
-  // Each turn placed sideways where an even subset of its edge points (at most 240: the turns
-  // are compared with each other on it) fits best (the turn is about the middle of the bounding
-  // box, which a handle pulls off the body's axis, so a turned body lands beside the image's).
-  // The few that fit best there are refined on the subset with the full number of iterations (a
-  // start some pixels off needs them before its score tells; refining all twelve cost twice as
-  // much for one frame in 240 of the recall bench). The best of those is refined on all its
-  // points, then compared with the pose as it is.
+  // Each turn placed sideways where an even subset of its edge points (kTurnFitPoints) fits best
+  // (the turn is about the middle of the bounding box, which a handle pulls off the body's axis,
+  // so a turned body lands beside the image's). The few that fit best there are refined on a
+  // subset of at most 240 points (the turns are compared with each other on it) with the full
+  // number of iterations (a start some pixels off needs them before its score tells; refining
+  // all twelve of the turns to 48 degrees cost twice as much for one frame in 240 of the recall
+  // bench). The best of those is refined on all its points, then compared with the pose as it is.
   std::vector<RefinedMatch> turns(angles_rad.size());
   std::vector<std::vector<EdgePoint>> subsets(angles_rad.size());
   tbb::parallel_for(std::size_t(0), angles_rad.size(), [&](std::size_t i) {
@@ -198,7 +202,7 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
     t.view = NearestView(models, model, turned, &roll);
     t.points = ViewEdgePoints(views[std::size_t(t.view)], roll);
     subsets[i] = EvenSubset(t.points, 240);
-    t.pose.camera_from_object = PlaceSideways(subsets[i], level, k, turned, kTurnReachPx, &t.pose.score);
+    t.pose.camera_from_object = PlaceSideways(EvenSubset(t.points, kTurnFitPoints), level, k, turned, kTurnReachPx, &t.pose.score);
   });
   // The turns ranked by that fit; the best kTurnsRefined of them (and the control) refined.
   std::vector<std::size_t> order(turns.size());
