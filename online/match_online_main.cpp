@@ -126,29 +126,48 @@ void CheckCamera(const CameraIntrinsics& pack, const CameraIntrinsics& calib, co
   }
 }
 
-// The image box of a detection's edge points at its pose.
-cv::Rect2d PointsBox(const CameraIntrinsics& k, const RefinedMatch& rm) {
-  double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+// Where a detection's edge points fall at its pose (the refined one, or the search's).
+std::vector<Eigen::Vector2d> ProjectedPoints(const CameraIntrinsics& k, const RefinedMatch& rm) {
+  std::vector<Eigen::Vector2d> out;
+  out.reserve(rm.points.size());
   for (const auto& p : rm.points) {
     const Eigen::Vector3d c = rm.pose.camera_from_object * p.point_m;
-    if (c.z() <= 1e-6) continue;
-    const Eigen::Vector2d u = k.Project(c);
-    x0 = std::min(x0, u.x());
-    y0 = std::min(y0, u.y());
-    x1 = std::max(x1, u.x());
-    y1 = std::max(y1, u.y());
+    if (c.z() > 1e-6) out.push_back(k.Project(c));
   }
-  return x1 < x0 ? cv::Rect2d() : cv::Rect2d(x0, y0, std::max(1.0, x1 - x0), std::max(1.0, y1 - y0));
+  return out;
 }
 
-// A detection's edge points at its reported pose (the refined one, or the search's).
-void DrawDetection(cv::Mat* image, const CameraIntrinsics& k, const RefinedMatch& rm) {
-  for (const auto& p : rm.points) {
-    const Eigen::Vector3d c = rm.pose.camera_from_object * p.point_m;
-    if (c.z() <= 1e-6) continue;
-    const Eigen::Vector2d u = k.Project(c);
-    cv::circle(*image, cv::Point2d(u.x(), u.y()), 1, {40, 230, 40}, cv::FILLED, cv::LINE_AA);
+cv::Rect2d PointsBox(const std::vector<Eigen::Vector2d>& points) {
+  if (points.empty()) return {};
+  Eigen::Vector2d lo = points.front(), hi = points.front();
+  for (const auto& u : points) {
+    lo = lo.cwiseMin(u);
+    hi = hi.cwiseMax(u);
   }
+  return cv::Rect2d(lo.x(), lo.y(), std::max(1.0, hi.x() - lo.x()), std::max(1.0, hi.y() - lo.y()));
+}
+
+// Per model, strongest first, those not overlapping a stronger one of the same model by more than
+// `max_overlap` (box IoU), at most `num_matches` (0: any number) per model.
+std::vector<Found> StrongestPerModel(std::vector<Found> all, double max_overlap, int num_matches) {
+  std::stable_sort(all.begin(), all.end(), [](const Found& a, const Found& b) {
+    return a.m.model != b.m.model ? a.m.model < b.m.model : a.rm.pose.score > b.rm.pose.score;
+  });
+  std::vector<Found> out;
+  std::map<int, int> per_model;
+  for (auto& fd : all) {
+    bool overlaps = false;
+    for (const auto& k : out) overlaps = overlaps || (k.m.model == fd.m.model && BoxIoU(k.m.box, fd.m.box) > max_overlap);
+    if (overlaps || (num_matches > 0 && per_model[fd.m.model] >= num_matches)) continue;
+    per_model[fd.m.model]++;
+    out.push_back(std::move(fd));
+  }
+  return out;
+}
+
+// A detection's edge points at its reported pose.
+void DrawDetection(cv::Mat* image, const CameraIntrinsics& k, const RefinedMatch& rm) {
+  for (const auto& u : ProjectedPoints(k, rm)) cv::circle(*image, cv::Point2d(u.x(), u.y()), 1, {40, 230, 40}, cv::FILLED, cv::LINE_AA);
 }
 
 // A hypothesis: its strongest member's box, brighter for the chosen one of its label, and a label
@@ -315,18 +334,7 @@ int Run(const Options& o) {
         }
         refined.push_back(std::move(fd));
       }
-      std::stable_sort(refined.begin(), refined.end(), [](const Found& a, const Found& b) {
-        return a.m.model != b.m.model ? a.m.model < b.m.model : a.rm.pose.score > b.rm.pose.score;
-      });
-      std::vector<Found> out;
-      std::map<int, int> per_model;
-      for (auto& fd : refined) {
-        bool overlaps = false;
-        for (const auto& k : out) overlaps = overlaps || (k.m.model == fd.m.model && BoxIoU(k.m.box, fd.m.box) > options.max_overlap);
-        if (overlaps || (options.num_matches > 0 && per_model[fd.m.model] >= options.num_matches)) continue;
-        per_model[fd.m.model]++;
-        out.push_back(std::move(fd));
-      }
+      std::vector<Found> out = StrongestPerModel(std::move(refined), options.max_overlap, options.num_matches);
       // The detections kept: refined once more from the views nearest to their poses.
       if (o.refine) {
         tbb::parallel_for(std::size_t(0), out.size(), [&](std::size_t i) {
@@ -336,18 +344,13 @@ int Run(const Options& o) {
         // Boxes of the edge points at the refined poses; two matches of one model that converged
         // onto one object (their search boxes overlapped too little for the overlap test) keep
         // the stronger one, so that a model votes once per object.
-        for (auto& fd : out) fd.m.box = PointsBox(packs[pi]->camera, fd.rm);
-        std::stable_sort(out.begin(), out.end(), [](const Found& a, const Found& b) {
-          return a.m.model != b.m.model ? a.m.model < b.m.model : a.rm.pose.score > b.rm.pose.score;
-        });
         std::vector<Found> kept;
         for (auto& fd : out) {
           if (fd.rm.pose.score < o.min_refined_score) continue;
-          bool overlaps = false;
-          for (const auto& k : kept) overlaps = overlaps || (k.m.model == fd.m.model && BoxIoU(k.m.box, fd.m.box) > options.max_overlap);
-          if (!overlaps) kept.push_back(std::move(fd));
+          fd.m.box = PointsBox(ProjectedPoints(packs[pi]->camera, fd.rm));
+          kept.push_back(std::move(fd));
         }
-        out = std::move(kept);
+        out = StrongestPerModel(std::move(kept), options.max_overlap, 0);
       }
       for (auto& fd : out) {
         if (!stereo) continue;

@@ -57,13 +57,8 @@ std::vector<RefinedMatch> RefineForRanking(const SearchModels& models, const std
   stage1.iterations = kRankingFirstIterations;
   std::vector<RefinedMatch> out(matches.size());
   tbb::parallel_for(std::size_t(0), matches.size(), [&](std::size_t i) { out[i] = RefineMatch(models, matches[i], level, k, stage1, kRankingPoints); });
-  // The second stage goes on with the search range the first ended with and the iterations it
-  // left: the same steps as one refinement.
-  RefineOptions stage2;
-  double range = stage2.search_px;
-  for (int it = 0; it < kRankingFirstIterations; ++it) range = std::max(2.0, range * 0.6);
-  stage2.search_px = range;
-  stage2.iterations -= kRankingFirstIterations;
+  // The second stage goes on where the first stopped: the same steps as one refinement.
+  const RefineOptions stage2 = ContinuedAfter(RefineOptions{}, kRankingFirstIterations);
   std::vector<std::size_t> go_on;
   for (std::size_t i = 0; i < matches.size(); ++i) {
     if (out[i].pose.converged) continue;
@@ -168,7 +163,8 @@ Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const Grad
 
 constexpr int kTurnReachPx = 12;  // how far PlaceSideways looks for a turned pose
 constexpr std::size_t kTurnsRefined = 4;  // of a round's turns, the ones refined (best sideways fit first)
-// The points a turn is placed sideways with (an even subset; its refinement uses 240). On the
+constexpr std::size_t kTurnRefinePoints = 240;  // the even subset a round's best-fitting turns are refined and compared on
+// The points a turn is placed sideways with (an even subset; refined on kTurnRefinePoints). On the
 // recall bench 60, 120, 160 and 240 gave recall sums of 6.40, 6.73, 6.47 and 6.63 of 8: within
 // its noise but for 60; 120 for the time (24 turns a round).
 constexpr std::size_t kTurnFitPoints = 120;
@@ -185,12 +181,11 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   // Each turn placed sideways where an even subset of its edge points (kTurnFitPoints) fits best
   // (the turn is about the middle of the bounding box, which a handle pulls off the body's axis,
   // so a turned body lands beside the image's). The few that fit best there are refined on a
-  // subset of at most 240 points (the turns are compared with each other on it) with the full
+  // subset of kTurnRefinePoints (the turns are compared with each other on it) with the full
   // number of iterations (a start some pixels off needs them before its score tells; refining
   // all twelve of the turns to 48 degrees cost twice as much for one frame in 240 of the recall
   // bench). The best of those is refined on all its points, then compared with the pose as it is.
   std::vector<RefinedMatch> turns(angles_rad.size());
-  std::vector<std::vector<EdgePoint>> subsets(angles_rad.size());
   tbb::parallel_for(std::size_t(0), angles_rad.size(), [&](std::size_t i) {
     Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
     turn.translate(centre);
@@ -201,7 +196,6 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
     double roll = 0;
     t.view = NearestView(models, model, turned, &roll);
     t.points = ViewEdgePoints(views[std::size_t(t.view)], roll);
-    subsets[i] = EvenSubset(t.points, 240);
     t.pose.camera_from_object = PlaceSideways(EvenSubset(t.points, kTurnFitPoints), level, k, turned, kTurnReachPx, &t.pose.score);
   });
   // The turns ranked by that fit; the best kTurnsRefined of them (and the control) refined.
@@ -218,7 +212,7 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   }
   tbb::parallel_for(std::size_t(0), refined.size(), [&](std::size_t j) {
     RefinedMatch& t = turns[refined[j]];
-    t.pose = RefinePose(subsets[refined[j]], level, k, t.pose.camera_from_object, options);
+    t.pose = RefinePose(EvenSubset(t.points, kTurnRefinePoints), level, k, t.pose.camera_from_object, options);
   });
   std::size_t best = 0;
   for (std::size_t i = 1; i < turns.size(); ++i) {  // in order: the first of equal scores, whatever the thread count

@@ -79,12 +79,22 @@ struct Normal {
   }
 };
 
+// The search range along the normals after an iteration with `range`: narrowing down to 2 px.
+double NarrowedRange(double range) { return std::max(2.0, range * 0.6); }
+
 // Points per block of the refinement's sums (a block is one task).
 constexpr std::size_t kBlock = 128;
 // The widest search along a normal, in pixels (RefineOptions::search_px is held to it).
 constexpr int kMaxReach = 32;
 
 }  // namespace
+
+RefineOptions ContinuedAfter(const RefineOptions& o, int done) {
+  RefineOptions next = o;
+  for (int it = 0; it < done; ++it) next.search_px = NarrowedRange(next.search_px);
+  next.iterations = std::max(0, o.iterations - done);
+  return next;
+}
 
 Eigen::Vector3d EdgeTangent(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const Eigen::Vector3d& point_m, double normal_rad) {
   const Eigen::Vector3d c = pose * point_m;
@@ -198,7 +208,7 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
     out.rms_px = std::sqrt(sum_we2 / std::max(1e-12, sum_w));
     last_h = h;
     last_sigma2 = sum_we2 / std::max(1.0, double(used - 6));
-    range = std::max(2.0, range * 0.6);
+    range = NarrowedRange(range);
     // Converged once the search is narrow and the step moves no point (of a sample spread over
     // the view) further than `converged_px` in the image.
     if (range <= 2.0) {

@@ -37,6 +37,11 @@ struct RefineOptions {
   double converged_px = 0.05;
 };
 
+// The options that go on with a refinement stopped after `done` of `o`'s iterations: the search
+// range it had narrowed to and the iterations it had left (with the points' tangents from its
+// start pose, EdgePoint::tangent_m, the same steps as one refinement).
+RefineOptions ContinuedAfter(const RefineOptions& o, int done);
+
 struct RefinedPose {
   Eigen::Isometry3d camera_from_object = Eigen::Isometry3d::Identity();
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity();  // rx ry rz (rad), tx ty tz (m), camera frame

@@ -135,6 +135,7 @@ struct ScoreSetup {
   std::size_t stride;  // floats per row of the direction image
   int w, h_px;
   double stop_a, stop_b;
+  bool can_stop;  // whether the bound ever exceeds 0 (min_score and greediness 0: it never does)
 };
 
 ScoreSetup MakeScoreSetup(const GradientLevel& level, const CameraIntrinsics& k, double x, double y, double r, double scale, double n,
@@ -159,6 +160,7 @@ ScoreSetup MakeScoreSetup(const GradientLevel& level, const CameraIntrinsics& k,
   // features is stop_a + stop_b m.
   q.stop_a = n * (1 - greediness) * (min_score - 1);
   q.stop_b = (1 - greediness) + greediness * min_score;
+  q.can_stop = q.stop_a + q.stop_b * n > 0;  // the bound's largest value (stop_a <= 0 <= stop_b); sums are >= 0
   return q;
 }
 
@@ -176,7 +178,6 @@ double ScorePlain(const SearchModels::FeatureColumns& f, const ScoreSetup& q) {
   constexpr std::size_t L = SearchModels::kScoreLanes;
   float lanes[L] = {};
   const std::size_t n = f.count, blocks = f.dx.size() / L;
-  double sum = 0;
   for (std::size_t b = 0; b < blocks; ++b) {
     for (std::size_t l = 0; l < L; ++l) {
       const std::size_t i = b * L + l;
@@ -190,10 +191,11 @@ double ScorePlain(const SearchModels::FeatureColumns& f, const ScoreSetup& q) {
       const float rnx = q.c * f.nx[i] - q.s * f.ny[i], rny = q.s * f.nx[i] + q.c * f.ny[i];
       lanes[l] += std::abs(rnx * g[0] + rny * g[1]);
     }
-    sum = LaneSum(lanes);
+    if (!q.can_stop) continue;
+    const double sum = LaneSum(lanes);
     if (sum < q.stop_a + q.stop_b * double(std::min(n, (b + 1) * L))) return sum / double(n);
   }
-  return sum / double(n);
+  return LaneSum(lanes) / double(n);
 }
 
 // The same, eight features per instruction: two gathers of the image gradient per block.
@@ -210,7 +212,6 @@ __attribute__((target("avx2"))) double ScoreAvx2(const SearchModels::FeatureColu
   const __m256i stride = _mm256_set1_epi32(int(q.stride));
   __m256 acc = _mm256_setzero_ps();
   alignas(32) float lanes[L];
-  double sum = 0;
   for (std::size_t b = 0; b < blocks; ++b) {
     const std::size_t i = b * L;
     const __m256 dx = _mm256_loadu_ps(f.dx.data() + i), dy = _mm256_loadu_ps(f.dy.data() + i);
@@ -229,11 +230,13 @@ __attribute__((target("avx2"))) double ScoreAvx2(const SearchModels::FeatureColu
     const __m256 rnx = _mm256_sub_ps(_mm256_mul_ps(c, nx), _mm256_mul_ps(s, ny)), rny = _mm256_add_ps(_mm256_mul_ps(s, nx), _mm256_mul_ps(c, ny));
     const __m256 v = _mm256_and_ps(_mm256_add_ps(_mm256_mul_ps(rnx, gx), _mm256_mul_ps(rny, gy)), abs_mask);
     acc = _mm256_add_ps(acc, _mm256_and_ps(v, mask));
+    if (!q.can_stop) continue;
     _mm256_store_ps(lanes, acc);
-    sum = LaneSum(lanes);
+    const double sum = LaneSum(lanes);
     if (sum < q.stop_a + q.stop_b * double(std::min(n, i + L))) return sum / double(n);
   }
-  return sum / double(n);
+  _mm256_store_ps(lanes, acc);
+  return LaneSum(lanes) / double(n);
 }
 
 }  // namespace
