@@ -68,6 +68,10 @@ rm -rf "$out/match_pack.h5" "$out/match_pack.h5.parts" "$out/match_scenes"
 "$build/offline/protofind" --log-level warn render-scenes --models "$out/match_model.json" --pose-range "$out/match_range.yaml" \
   --out "$out/match_scenes" --frames 30 --seed 4 --scale-range 1 1 --clutter 3 >/dev/null
 "$build/online/bench_match" "$out/match_pack.h5" "$out/match_scenes"
+echo "-- pose accuracy of match-online on the same frames, the true size given (bars: median rotation <= 0.35 deg, translation <= 0.12% of the distance)"
+"$build/online/match-online" --log-level warn --packs "$out/match_pack.h5" --calib "$out/match_scenes/calibration/camera.yml" \
+  --input "$out/match_scenes/test/000001/rgb" --obj-id 1 > "$out/match_detections.jsonl"
+"$build/offline/protofind" --log-level warn eval --gt "$out/match_scenes" --detections "$out/match_detections.jsonl" | grep -E "^(object|all)|distance error"
 
 echo
 echo "== stereo scale and distance at 0.8-1.6 m (bars: median errors <= 1%)"

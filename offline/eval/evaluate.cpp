@@ -62,6 +62,7 @@ struct Tally {
   std::vector<double> det_addx, det_mspd;                      // per counted detection
   std::vector<double> add, adds, rot, trans, scale;            // matched targets
   std::vector<double> distance;                                // matched targets: |distance / true distance - 1|
+  std::vector<double> trans_rel;                               // matched targets: translation error / true distance
   double fp = 0;
 };
 
@@ -117,6 +118,10 @@ nlohmann::json Summarise(const Tally& t, std::size_t images) {
     j["scale_error_median"] = Quantile(t.scale, 0.5);
     j["scale_error_p90"] = Quantile(t.scale, 0.9);
   }
+  if (!t.trans_rel.empty()) {
+    j["translation_rel_median"] = Quantile(t.trans_rel, 0.5);
+    j["translation_rel_p90"] = Quantile(t.trans_rel, 0.9);
+  }
   if (!t.distance.empty()) {
     j["distance_error_median"] = Quantile(t.distance, 0.5);
     j["distance_error_p90"] = Quantile(t.distance, 0.9);
@@ -141,6 +146,7 @@ void Append(Tally* into, const Tally& t) {
   cat(into->trans, t.trans);
   cat(into->scale, t.scale);
   cat(into->distance, t.distance);
+  cat(into->trans_rel, t.trans_rel);
   into->fp += t.fp;
 }
 
@@ -320,6 +326,8 @@ nlohmann::json Evaluate(const EvalOptions& o) {
         t.adds.push_back(e.adds_mm);
         t.rot.push_back(e.rotation_deg);
         t.trans.push_back(e.translation_mm);
+        const double true_distance_mm = img.gt[gts[i]].pose.translation().norm();  // BOP poses are in mm
+        if (true_distance_mm > 0) t.trans_rel.push_back(e.translation_mm / true_distance_mm);
       }
     }
   }
@@ -371,6 +379,9 @@ std::string FormatEvalReport(const nlohmann::json& r) {
   row("all", r["overall"]);
   const auto& o = r["overall"];
   if (o.contains("scale_error_median")) os << "scale error: median " << num(o["scale_error_median"], "%.4f") << ", p90 " << num(o["scale_error_p90"], "%.4f") << "\n";
+  if (o.contains("translation_rel_median")) {
+    os << "translation error / true distance: median " << num(o["translation_rel_median"], "%.4f") << ", p90 " << num(o["translation_rel_p90"], "%.4f") << "\n";
+  }
   if (o.contains("distance_error_median")) os << "distance error: median " << num(o["distance_error_median"], "%.4f") << ", p90 " << num(o["distance_error_p90"], "%.4f") << "\n";
   os << "recall at MSPD <= 10 px: " << num(o["recall_mspd_10"], "%.3f") << " (unoccluded, seen >= 95%: " << num(o["recall_mspd_10_unoccluded"], "%.3f")
      << "; 5-25% hidden: " << num(o["recall_mspd_10_occluded_5_25"], "%.3f") << "; more hidden: " << num(o["recall_mspd_10_occluded_over_25"], "%.3f")

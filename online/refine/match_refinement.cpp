@@ -262,11 +262,17 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
   }
   RefineFromNearestViews(models, model, level, k, r);
   if (up_turns) RefineTurnsAboutUp(models, model, level, k, r, UpTurnAngles());
-  // The pose reported: all iterations, not stopped at the convergence test (its jitter of a
-  // few hundredths of a pixel is worth a few hundredths of a degree).
-  RefineOptions all_iterations;
-  all_iterations.converged_px = 0;
-  r->pose = RefinePose(r->points, level, k, r->pose.camera_from_object, all_iterations);
+  // The pose reported: polished from where it stands, with interpolated edges and Tukey's c
+  // narrowing to kPolishTukeyPx, all iterations (not stopped at the convergence test, whose
+  // jitter of a few hundredths of a pixel is worth a few hundredths of a degree).
+  RefineOptions polish;
+  polish.search_px = 2;
+  polish.final_tukey_px = kPolishTukeyPx;
+  polish.interpolate = true;
+  polish.converged_px = 0;
+  const double score = r->pose.score;
+  r->pose = RefinePose(r->points, level, k, r->pose.camera_from_object, polish);
+  r->pose.score = score;
 }
 
 SearchOptions SearchOptionsForRefinement(const SearchOptions& options) {

@@ -87,7 +87,14 @@ SearchOptions SearchOptionsForRefinement(const SearchOptions& options);
 
 // What a detection that match-online keeps goes through after RefineMatch (bench_match times the
 // same): refined on all its points if it was on a subset, RefineFromNearestViews, then with
-// `up_turns` RefineTurnsAboutUp over UpTurnAngles, then a last refinement with all iterations.
+// `up_turns` RefineTurnsAboutUp over UpTurnAngles, then the pose is polished: refined from there
+// with interpolated edges (RefineOptions::interpolate) and Tukey's c narrowing to kPolishTukeyPx.
+// The score stays the one before the polish: the polish moves the points by tenths of a pixel,
+// and the score, read at the nearest pixels, by a few hundredths with them, which would make
+// detections near --min-refined-score come and go. On the bench's 30 frames of the YCB mug at
+// 0.6-0.67 m the median translation error went 2.6 -> 0.7 mm (distance 0.42% -> 0.11% short)
+// and the rotation 0.33 -> 0.23 degrees; c 0.6 / 0.85 gave 0.8 mm, 20 iterations 0.6 mm.
+constexpr double kPolishTukeyPx = 0.7;
 void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns);
 
 }  // namespace protofind

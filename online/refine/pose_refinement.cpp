@@ -51,6 +51,15 @@ class EdgeImage {
     if (std::abs(d[0] * normal.x() + d[1] * normal.y()) < min_cos) return 0;
     return g_.magnitude.ptr<float>(py)[px];
   }
+  // Gradient magnitude at (x, y), bilinear between the four pixels around it; 0 off the image.
+  double Magnitude(double x, double y) const {
+    const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+    if (x0 < 0 || y0 < 0 || x0 + 1 >= w_ || y0 + 1 >= h_) return 0;
+    const double fx = x - x0, fy = y - y0;
+    const float* r0 = g_.magnitude.ptr<float>(y0) + x0;
+    const float* r1 = g_.magnitude.ptr<float>(y0 + 1) + x0;
+    return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+  }
   // |cos| between the gradient at the pixel nearest (x, y) and `normal`; 0 where there is none.
   double Agreement(double x, double y, const Eigen::Vector2d& normal) const {
     int px, py;
@@ -120,13 +129,14 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
   const EdgeImage image(level);
   Eigen::Isometry3d pose = start;
   double range = o.search_px;
+  double tukey = o.tukey_px * std::max(1.0, range / 3);
   Eigen::Matrix<double, 6, 6> last_h = Eigen::Matrix<double, 6, 6>::Identity();
   double last_sigma2 = 1;
   for (int it = 0; it < o.iterations; ++it) {
     // The points' contributions summed in fixed blocks, the blocks in parallel and added in
     // order: the same sums whatever the thread count.
     const int r = std::min(kMaxReach, int(std::ceil(range)));
-    const double c_t = o.tukey_px * std::max(1.0, range / 3);
+    const double c_t = tukey;
     const std::size_t blocks = (prepared.size() + kBlock - 1) / kBlock;
     std::vector<Normal> partial(blocks);
     auto accumulate = [&](std::size_t block) {
@@ -160,10 +170,17 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
           }
         }
         if (best <= 0) continue;
-        const double sm = image.Strength(u.x() + (best_t - 1) * n.x(), u.y() + (best_t - 1) * n.y(), n, 0);
-        const double sp = image.Strength(u.x() + (best_t + 1) * n.x(), u.y() + (best_t + 1) * n.y(), n, 0);
+        double sm, s0 = best, sp;
+        if (o.interpolate) {
+          sm = image.Magnitude(u.x() + (best_t - 1) * n.x(), u.y() + (best_t - 1) * n.y());
+          s0 = image.Magnitude(u.x() + best_t * n.x(), u.y() + best_t * n.y());
+          sp = image.Magnitude(u.x() + (best_t + 1) * n.x(), u.y() + (best_t + 1) * n.y());
+        } else {
+          sm = image.Strength(u.x() + (best_t - 1) * n.x(), u.y() + (best_t - 1) * n.y(), n, 0);
+          sp = image.Strength(u.x() + (best_t + 1) * n.x(), u.y() + (best_t + 1) * n.y(), n, 0);
+        }
         double offset = 0;
-        const double denom = sm - 2 * best + sp;
+        const double denom = sm - 2 * s0 + sp;
         if (denom < 0) offset = std::clamp(0.5 * (sm - sp) / denom, -0.5, 0.5);
         const double e = -(best_t + offset);  // residual: projection minus edge, along n
         if (std::abs(e) > c_t) continue;
@@ -208,10 +225,12 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
     out.rms_px = std::sqrt(sum_we2 / std::max(1e-12, sum_w));
     last_h = h;
     last_sigma2 = sum_we2 / std::max(1.0, double(used - 6));
+    const bool narrow = range <= 2.0;
     range = NarrowedRange(range);
+    tukey = narrow && o.final_tukey_px > 0 ? std::max(o.final_tukey_px, 0.6 * tukey) : o.tukey_px * std::max(1.0, range / 3);
     // Converged once the search is narrow and the step moves no point (of a sample spread over
     // the view) further than `converged_px` in the image.
-    if (range <= 2.0) {
+    if (range <= 2.0 && (o.final_tukey_px <= 0 || tukey <= o.final_tukey_px)) {
       double moved = 0;
       for (std::size_t i = 0; i < prepared.size(); i += std::max<std::size_t>(1, prepared.size() / 16)) {
         const Eigen::Vector3d after = pose * prepared[i].point, before = delta.inverse() * after;

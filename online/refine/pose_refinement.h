@@ -32,6 +32,18 @@ struct RefineOptions {
   double search_px = 6;    // first search range along the normal; halves down to 2
   double min_cos = 0.85;   // |cos| between the image gradient and the edge normal
   double tukey_px = 2.5;   // Tukey's c: residuals beyond it do not count
+  // Once the search range is down to 2 px, Tukey's c narrows by 0.6 an iteration down to this
+  // (0: it stays tukey_px). Edges found a pixel or two off the projected ones pull the pose, and
+  // beside an object among clutter there are more of them outside it than inside: a wide c
+  // biases the distance short (refined from the true pose of the bench's YCB mug: 0.36% at
+  // c 2.5, 0.10% at 1).
+  double final_tukey_px = 0;
+  // Where the edge is along the normal, to sub-pixel: the parabola through the magnitudes
+  // interpolated at the points one pixel apart along it (true), or read at the pixels nearest to
+  // them (false: a point can then sit up to half a pixel off its edge with no pull, most of all
+  // along the rows and columns; but it ranked the matches better: the recall bench's sum of
+  // eight 6.33 with the interpolation everywhere against 6.73).
+  bool interpolate = false;
   // Done once the search range is down to 2 px and an iteration moves no point further than
   // this (steps of a few hundredths of a pixel go on for ever: the edge search's whole pixels).
   double converged_px = 0.05;

@@ -153,6 +153,11 @@ TEST(Eval, ScoresDetectionsAgainstRenderedGroundTruth) {
   EXPECT_NEAR(all["recall_mspd_10"].get<double>(), 2.0 / 3.0, 1e-9);
   EXPECT_NEAR(all["false_positives_mspd_10_per_100_frames"].get<double>(), 200.0 / 3.0, 1e-9);
   EXPECT_NEAR(all["rotation_deg_median"].get<double>(), 0.0, 1e-6);
+  // The translation error relative to the true distance: 0 but for the 40 mm one.
+  EXPECT_NEAR(all["translation_rel_median"].get<double>(), 0.0, 1e-9);
+  const double off_rel = 40.0 / dets[2].t_mm.norm();
+  EXPECT_GT(all["translation_rel_p90"].get<double>(), 0.0);
+  EXPECT_LE(all["translation_rel_p90"].get<double>(), 1.1 * off_rel);
   EXPECT_NEAR(all["time_per_frame_s"].get<double>(), 0.02, 1e-9);
   EXPECT_GT(all["ar_mssd"].get<double>(), 0.66);
   EXPECT_TRUE(fs::exists(dir / "report.json"));

@@ -318,6 +318,51 @@ TEST(PoseRefinement, PullsPerturbedPosesOntoTheImageEdges) {
 namespace protofind {
 namespace {
 
+// The polish RefineKeptMatch gives the reported pose: edges placed by interpolation and Tukey's c
+// narrowing, on a frame with striped clutter round the object (which pulls a wide c outwards).
+TEST(PoseRefinement, PolishPlacesTheEdgesWithinATenthOfAPixel) {
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = models.models[0].levels.front();
+  RefineOptions polish;
+  polish.search_px = 2;
+  polish.final_tukey_px = kPolishTukeyPx;
+  polish.interpolate = true;
+  polish.converged_px = 0;
+  double sum_plain = 0, sum_polished = 0;
+  int n = 0;
+  for (std::size_t v : {std::size_t(5), finest.views.size() / 2, finest.views.size() - 4}) {
+    const Eigen::Isometry3d truth = finest.views[v].camera_from_object;
+    cv::Mat frame = f.Frame(truth);
+    // Stripes of 7 px on the black background.
+    for (int y = 0; y < frame.rows; ++y) {
+      for (int x = 0; x < frame.cols; ++x) {
+        auto& c = frame.at<cv::Vec3b>(y, x);
+        if (c == cv::Vec3b(0, 0, 0)) c = cv::Vec3b::all(uchar(((x + 2 * y) / 7) % 2 ? 90 : 30));
+      }
+    }
+    cv::GaussianBlur(frame, frame, cv::Size(0, 0), 0.7);
+    const auto pyramid = BuildGradientPyramid(frame, {1, 10.f});
+    std::vector<EdgePoint> points;
+    for (const auto& p : finest.views[v].features) points.push_back({p.point_m.cast<double>(), double(p.angle)});
+    for (int trial = 0; trial < 3; ++trial) {
+      Rng rng(300 + v + std::size_t(trial));
+      Eigen::Isometry3d start = truth;
+      start.pretranslate(Eigen::Vector3d(rng.Uniform(-1e-3, 1e-3), rng.Uniform(-1e-3, 1e-3), rng.Uniform(-3e-3, 3e-3)));
+      const RefinedPose plain = RefinePose(points, pyramid[0], f.range.camera, start);
+      const RefinedPose polished = RefinePose(points, pyramid[0], f.range.camera, plain.camera_from_object, polish);
+      const double e_plain = Reprojection(points, f.range.camera, plain.camera_from_object, truth);
+      const double e_polished = Reprojection(points, f.range.camera, polished.camera_from_object, truth);
+      sum_plain += e_plain;
+      sum_polished += e_polished;
+      ++n;
+    }
+  }
+  // Measured: 0.135 px on average without the polish, 0.065 with it.
+  EXPECT_LT(sum_polished / n, 0.1);
+  EXPECT_LT(sum_polished, 0.7 * sum_plain);
+}
+
 TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
