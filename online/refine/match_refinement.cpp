@@ -172,11 +172,10 @@ constexpr std::size_t kTurnFitPoints = 120;
 // refined on all points: 0.05 changed no result on the recall bench, 0.02 lost a frame in 240.
 constexpr double kTurnShortfall = 0.05;
 
-// One round of RefineTurnsAboutUp, turning about the up axis through `centre` (object frame):
-// whether a turn replaced `r` (an angle of 0 among `angles_rad` is the control: no turn, which
-// replaces nothing).
+// One round of RefineTurns, turning about `centre` (object frame): whether a turn replaced `r`
+// (an angle of 0 among `turns` is the control: no turn, which replaces nothing).
 bool TurnRound(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Vector3d& centre,
-               RefinedMatch* r, const std::vector<double>& angles_rad, const RefineOptions& options) {
+               RefinedMatch* r, const std::vector<ObjectTurn>& object_turns, const RefineOptions& options) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
   // Each turn placed sideways where an even subset of its edge points (kTurnFitPoints) fits best
   // (the turn is about the middle of the bounding box, which a handle pulls off the body's axis,
@@ -185,11 +184,13 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   // number of iterations (a start some pixels off needs them before its score tells; refining
   // all twelve of the turns to 48 degrees cost twice as much for one frame in 240 of the recall
   // bench). The best of those is refined on all its points, then compared with the pose as it is.
-  std::vector<RefinedMatch> turns(angles_rad.size());
-  tbb::parallel_for(std::size_t(0), angles_rad.size(), [&](std::size_t i) {
+  const Eigen::Vector3d eye = r->pose.camera_from_object.inverse() * Eigen::Vector3d::Zero();  // object frame
+  const Eigen::Vector3d tilt_axis = Eigen::Vector3d::UnitZ().cross(eye - centre).normalized();
+  std::vector<RefinedMatch> turns(object_turns.size());
+  tbb::parallel_for(std::size_t(0), object_turns.size(), [&](std::size_t i) {
     Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
     turn.translate(centre);
-    turn.rotate(Eigen::AngleAxisd(angles_rad[i], Eigen::Vector3d::UnitZ()));
+    turn.rotate(Eigen::AngleAxisd(object_turns[i].angle_rad, object_turns[i].tilt ? tilt_axis : Eigen::Vector3d::UnitZ()));
     turn.translate(-centre);
     const Eigen::Isometry3d turned = r->pose.camera_from_object * turn;
     RefinedMatch& t = turns[i];
@@ -204,7 +205,7 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return turns[a].pose.score > turns[b].pose.score; });
   std::vector<std::size_t> refined;
   for (std::size_t j = 0; j < order.size(); ++j) {
-    if (j < kTurnsRefined || angles_rad[order[j]] == 0) {
+    if (j < kTurnsRefined || object_turns[order[j]].angle_rad == 0) {
       refined.push_back(order[j]);
     } else {
       turns[order[j]].pose.score = -1;  // out of the race
@@ -218,7 +219,7 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   for (std::size_t i = 1; i < turns.size(); ++i) {  // in order: the first of equal scores, whatever the thread count
     if (turns[i].pose.score > turns[best].pose.score) best = i;
   }
-  if (turns.empty() || turns[best].pose.score <= 0 || angles_rad[best] == 0) return false;  // nothing, or no turn (the control) won
+  if (turns.empty() || turns[best].pose.score <= 0 || object_turns[best].angle_rad == 0) return false;  // nothing, or no turn (the control) won
   // A best turn that scores well under the pose as it is (on its subset: within a few hundredths
   // of the score on all points) would lose: not refined further.
   if (turns[best].pose.score + kTurnShortfall < r->pose.score) return false;
@@ -232,8 +233,8 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
 
 }  // namespace
 
-void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
-                        const std::vector<double>& angles_rad, const RefineOptions& options, int max_rounds) {
+void RefineTurns(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
+                 const std::vector<ObjectTurn>& turns, const RefineOptions& options, int max_rounds) {
   // Each round may move the pose sideways by up to kTurnReachPx, all of them together by twice
   // that: a model that fits nowhere here would walk round by round onto whatever fits it better
   // nearby. (Every view of a model looks at the same centre.)
@@ -243,11 +244,11 @@ void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLev
   // and refined the same way): a later round counts only where turning, not one more refinement
   // of the same pose, wins (repeated refinements creep up on a model that belongs elsewhere, and
   // a turn of a body of revolution is no turn).
-  std::vector<double> with_control = {0.0};
-  with_control.insert(with_control.end(), angles_rad.begin(), angles_rad.end());
+  std::vector<ObjectTurn> with_control = {ObjectTurn{}};
+  with_control.insert(with_control.end(), turns.begin(), turns.end());
   for (int round = 0; round < max_rounds; ++round) {
     RefinedMatch before = *r;
-    if (!TurnRound(models, model, level, k, centre, r, round == 0 ? angles_rad : with_control, options)) break;
+    if (!TurnRound(models, model, level, k, centre, r, round == 0 ? turns : with_control, options)) break;
     if ((k.Project(r->pose.camera_from_object * centre) - anchor).norm() > 2 * kTurnReachPx) {
       *r = std::move(before);
       break;
@@ -261,7 +262,7 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
     r->on_subset = false;
   }
   RefineFromNearestViews(models, model, level, k, r);
-  if (up_turns) RefineTurnsAboutUp(models, model, level, k, r, UpTurnAngles());
+  if (up_turns) RefineTurns(models, model, level, k, r, KeptMatchTurns());
   // The pose reported: polished from where it stands, with interpolated edges and Tukey's c
   // narrowing to kPolishTukeyPx, all iterations (not stopped at the convergence test, whose
   // jitter of a few hundredths of a pixel is worth a few hundredths of a degree).
@@ -282,12 +283,16 @@ SearchOptions SearchOptionsForRefinement(const SearchOptions& options) {
   return so;
 }
 
-const std::vector<double>& UpTurnAngles() {
-  static const std::vector<double> turns = [] {
-    std::vector<double> t;
+const std::vector<ObjectTurn>& KeptMatchTurns() {
+  static const std::vector<ObjectTurn> turns = [] {
+    std::vector<ObjectTurn> t;
     for (int deg = 8; deg <= 96; deg += 8) {
-      t.push_back(-deg * M_PI / 180);
-      t.push_back(deg * M_PI / 180);
+      t.push_back({-deg * M_PI / 180, false});
+      t.push_back({deg * M_PI / 180, false});
+    }
+    for (int deg : {6, 12}) {
+      t.push_back({-deg * M_PI / 180, true});
+      t.push_back({deg * M_PI / 180, true});
     }
     return t;
   }();

@@ -59,23 +59,33 @@ constexpr std::size_t kRankingPoints = 480;
 void RefineFromNearestViews(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                             const RefineOptions& options = {});
 
-// The pose turned about the object's up axis (z of the model, through the centre its views look
-// at) by each of `angles_rad`, each refined from the view nearest to it; the best-scoring one
-// replaces `r` if it scores higher; then again from there, up to `max_rounds` rounds while a turn
-// wins (an object whose body repeats every few tens of degrees, a faceted pitcher, can sit a turn
-// or two off). From the second round on, no turn races the turns and must lose, and the rounds
-// together move the object at most two reaches (24 px) across the image. Table-top objects turn
-// about that axis, and the parts that tell the turn (a mug's handle) are few of the edge points: a
-// local refinement does not move them across, and the score of a turned pose tells.
-constexpr int kTurnRounds = 5;
-void RefineTurnsAboutUp(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
-                        const std::vector<double>& angles_rad, const RefineOptions& options = {}, int max_rounds = kTurnRounds);
+// A turn of the object about the centre its views look at: about its up axis (z of the model),
+// or a tilt about the axis across that and the line of sight (the latitude it is seen from
+// changes; the axis is taken from the pose being turned).
+struct ObjectTurn {
+  double angle_rad = 0;
+  bool tilt = false;
+};
 
-// The turns match-online tries (unless --no-up-turns): +-8 to 96 degrees in steps of 8, in radians
-// (a mug refined 70-80 degrees off, its handle on the wrong side, came back only in one round
-// reaching that far: to 48 degrees the first round's best turn led further off, and the next
-// round stopped there).
-const std::vector<double>& UpTurnAngles();
+// The pose turned by each of `turns`, each refined from the view nearest to it; the best-scoring
+// one replaces `r` if it scores higher; then again from there, up to `max_rounds` rounds while a
+// turn wins (an object whose body repeats every few tens of degrees, a faceted pitcher, can sit a
+// turn or two off). From the second round on, no turn races the turns and must lose, and the
+// rounds together move the object at most two reaches (24 px) across the image. Table-top objects
+// turn about the up axis, and the parts that tell the turn (a mug's handle) are few of the edge
+// points: a local refinement does not move them across, and the score of a turned pose tells.
+constexpr int kTurnRounds = 5;
+void RefineTurns(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
+                 const std::vector<ObjectTurn>& turns, const RefineOptions& options = {}, int max_rounds = kTurnRounds);
+
+// The turns match-online tries (unless --no-up-turns): about the up axis +-8 to 96 degrees in
+// steps of 8 (a mug refined 70-80 degrees off, its handle on the wrong side, came back only in
+// one round reaching that far: to 48 degrees the first round's best turn led further off, and the
+// next round stopped there); tilts of +-6 and 12 degrees (a partly hidden teapot or YCB mug
+// matched on the coarse levels from a latitude 10-20 degrees off, which the refinement does not
+// cross: recall on the 90-frame hidden sets 0.61 -> 0.68 and 0.63 -> 0.67, the others the same;
+// +-8 / 16 and +-8 / 16 / 24 did as well but for the YCB mug, 0.64).
+const std::vector<ObjectTurn>& KeptMatchTurns();
 
 // The search options match-online (and bench_match) search with when the matches are refined:
 // 16 matches per one asked for, overlapping ones too. On coarse stored levels a wrong view (another
@@ -87,7 +97,7 @@ SearchOptions SearchOptionsForRefinement(const SearchOptions& options);
 
 // What a detection that match-online keeps goes through after RefineMatch (bench_match times the
 // same): refined on all its points if it was on a subset, RefineFromNearestViews, then with
-// `up_turns` RefineTurnsAboutUp over UpTurnAngles, then the pose is polished: refined from there
+// `up_turns` RefineTurns over KeptMatchTurns, then the pose is polished: refined from there
 // with interpolated edges (RefineOptions::interpolate) and Tukey's c narrowing to kPolishTukeyPx.
 // The score stays the one before the polish: the polish moves the points by tenths of a pixel,
 // and the score, read at the nearest pixels, by a few hundredths with them, which would make

@@ -392,12 +392,44 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
       EXPECT_GT(local, 8.0) << "view " << v << ", " << deg << " deg: the local refinement alone should stay far off";
       if (deg > 96) {
         RefinedMatch one_round = r;
-        RefineTurnsAboutUp(models, 0, pyramid[0], f.range.camera, &one_round, UpTurnAngles(), {}, 1);
+        RefineTurns(models, 0, pyramid[0], f.range.camera, &one_round, KeptMatchTurns(), {}, 1);
         EXPECT_GT(angle_deg(one_round.pose.camera_from_object, truth), 8.0) << "view " << v << ": one round cannot turn " << deg << " deg";
       }
-      RefineTurnsAboutUp(models, 0, pyramid[0], f.range.camera, &r, UpTurnAngles());
+      RefineTurns(models, 0, pyramid[0], f.range.camera, &r, KeptMatchTurns());
       const double turned = angle_deg(r.pose.camera_from_object, truth);
       EXPECT_LT(turned, 4.0) << "view " << v << ", " << deg << " deg: " << local << " -> " << turned << " deg";
+    }
+}
+
+TEST(MatchRefinement, TiltsFindTheLatitudeALocalRefinementMisses) {
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = models.models[0].levels.front();
+  auto angle_deg = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+    return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / M_PI;
+  };
+  for (const double deg : {-14.0, 14.0})
+    for (std::size_t v : {finest.views.size() / 3, 2 * finest.views.size() / 3}) {
+      const Eigen::Isometry3d truth = finest.views[v].camera_from_object;
+      const auto pyramid = BuildGradientPyramid(f.Frame(truth), {1, 10.f});
+      // The teapot tilted towards or away from the camera about its centre.
+      const Eigen::Vector3d centre = truth.inverse() * Eigen::Vector3d(0, 0, finest.views[v].distance_m);
+      const Eigen::Vector3d eye = truth.inverse() * Eigen::Vector3d::Zero();
+      Eigen::Isometry3d tilt = Eigen::Isometry3d::Identity();
+      tilt.translate(centre);
+      tilt.rotate(Eigen::AngleAxisd(deg * M_PI / 180, Eigen::Vector3d::UnitZ().cross(eye - centre).normalized()));
+      tilt.translate(-centre);
+      const Eigen::Isometry3d start = truth * tilt;
+      RefinedMatch r;
+      double roll = 0;
+      r.view = NearestView(models, 0, start, &roll);
+      r.points = ViewEdgePoints(finest.views[std::size_t(r.view)], roll);
+      r.pose = RefinePose(r.points, pyramid[0], f.range.camera, start);
+      const double local = angle_deg(r.pose.camera_from_object, truth);
+      RefineTurns(models, 0, pyramid[0], f.range.camera, &r, KeptMatchTurns());
+      const double turned = angle_deg(r.pose.camera_from_object, truth);
+      EXPECT_GT(local, 6.0) << "view " << v << ", " << deg << " deg: the local refinement alone should stay far off";
+      EXPECT_LT(turned, 3.0) << "view " << v << ", " << deg << " deg: " << local << " -> " << turned << " deg";
     }
 }
 
