@@ -188,11 +188,18 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   const Eigen::Vector3d tilt_axis = Eigen::Vector3d::UnitZ().cross(eye - centre).normalized();
   std::vector<RefinedMatch> turns(object_turns.size());
   tbb::parallel_for(std::size_t(0), object_turns.size(), [&](std::size_t i) {
-    Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
-    turn.translate(centre);
-    turn.rotate(Eigen::AngleAxisd(object_turns[i].angle_rad, object_turns[i].tilt ? tilt_axis : Eigen::Vector3d::UnitZ()));
-    turn.translate(-centre);
-    const Eigen::Isometry3d turned = r->pose.camera_from_object * turn;
+    const ObjectTurn& ot = object_turns[i];
+    Eigen::Isometry3d turned = r->pose.camera_from_object;
+    if (ot.kind == ObjectTurn::Kind::kDistance) {
+      // The centre along its line of sight.
+      turned.pretranslate(ot.amount * (r->pose.camera_from_object * centre));
+    } else {
+      Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+      turn.translate(centre);
+      turn.rotate(Eigen::AngleAxisd(ot.amount, ot.kind == ObjectTurn::Kind::kTilt ? tilt_axis : Eigen::Vector3d::UnitZ()));
+      turn.translate(-centre);
+      turned = turned * turn;
+    }
     RefinedMatch& t = turns[i];
     double roll = 0;
     t.view = NearestView(models, model, turned, &roll);
@@ -205,7 +212,7 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return turns[a].pose.score > turns[b].pose.score; });
   std::vector<std::size_t> refined;
   for (std::size_t j = 0; j < order.size(); ++j) {
-    if (j < kTurnsRefined || object_turns[order[j]].angle_rad == 0) {
+    if (j < kTurnsRefined || object_turns[order[j]].none()) {
       refined.push_back(order[j]);
     } else {
       turns[order[j]].pose.score = -1;  // out of the race
@@ -219,7 +226,7 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   for (std::size_t i = 1; i < turns.size(); ++i) {  // in order: the first of equal scores, whatever the thread count
     if (turns[i].pose.score > turns[best].pose.score) best = i;
   }
-  if (turns.empty() || turns[best].pose.score <= 0 || object_turns[best].angle_rad == 0) return false;  // nothing, or no turn (the control) won
+  if (turns.empty() || turns[best].pose.score <= 0 || object_turns[best].none()) return false;  // nothing, or no turn (the control) won
   // A best turn that scores well under the pose as it is (on its subset: within a few hundredths
   // of the score on all points) would lose: not refined further.
   if (turns[best].pose.score + kTurnShortfall < r->pose.score) return false;
@@ -287,12 +294,16 @@ const std::vector<ObjectTurn>& KeptMatchTurns() {
   static const std::vector<ObjectTurn> turns = [] {
     std::vector<ObjectTurn> t;
     for (int deg = 8; deg <= 96; deg += 8) {
-      t.push_back({-deg * M_PI / 180, false});
-      t.push_back({deg * M_PI / 180, false});
+      t.push_back({ObjectTurn::Kind::kUp, -deg * M_PI / 180});
+      t.push_back({ObjectTurn::Kind::kUp, deg * M_PI / 180});
     }
     for (int deg : {6, 12}) {
-      t.push_back({-deg * M_PI / 180, true});
-      t.push_back({deg * M_PI / 180, true});
+      t.push_back({ObjectTurn::Kind::kTilt, -deg * M_PI / 180});
+      t.push_back({ObjectTurn::Kind::kTilt, deg * M_PI / 180});
+    }
+    for (double f : {0.06, 0.12}) {
+      t.push_back({ObjectTurn::Kind::kDistance, -f});
+      t.push_back({ObjectTurn::Kind::kDistance, f});
     }
     return t;
   }();

@@ -59,12 +59,15 @@ constexpr std::size_t kRankingPoints = 480;
 void RefineFromNearestViews(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                             const RefineOptions& options = {});
 
-// A turn of the object about the centre its views look at: about its up axis (z of the model),
-// or a tilt about the axis across that and the line of sight (the latitude it is seen from
-// changes; the axis is taken from the pose being turned).
+// A move of the object that a local refinement does not make: turned about the centre its views
+// look at, about its up axis (z of the model), or tilted about the axis across that and the line
+// of sight (the latitude it is seen from changes; the axis is taken from the pose being moved);
+// or its centre moved along its line of sight (seen nearer or further).
 struct ObjectTurn {
-  double angle_rad = 0;
-  bool tilt = false;
+  enum class Kind { kUp, kTilt, kDistance };
+  Kind kind = Kind::kUp;
+  double amount = 0;  // radians; for kDistance the change of distance over the distance
+  bool none() const { return amount == 0; }
 };
 
 // The pose turned by each of `turns`, each refined from the view nearest to it; the best-scoring
@@ -81,10 +84,13 @@ void RefineTurns(const SearchModels& models, int model, const GradientLevel& lev
 // The turns match-online tries (unless --no-up-turns): about the up axis +-8 to 96 degrees in
 // steps of 8 (a mug refined 70-80 degrees off, its handle on the wrong side, came back only in
 // one round reaching that far: to 48 degrees the first round's best turn led further off, and the
-// next round stopped there); tilts of +-6 and 12 degrees (a partly hidden teapot or YCB mug
-// matched on the coarse levels from a latitude 10-20 degrees off, which the refinement does not
-// cross: recall on the 90-frame hidden sets 0.61 -> 0.68 and 0.63 -> 0.67, the others the same;
-// +-8 / 16 and +-8 / 16 / 24 did as well but for the YCB mug, 0.64).
+// next round stopped there); tilts of +-6 and 12 degrees and distances +-6 and 12% off. A partly
+// hidden object is often matched on the coarse levels from a latitude 10-20 degrees off or at a
+// distance 10% off (a teapot at 0.81 m matched at 0.89), which the refinement does not cross.
+// On the 90-frame hidden sets (teapot, pitcher, YCB mug, mug): up-axis turns only 0.61, 0.73,
+// 0.63, 0.76; with the tilts 0.68, 0.73, 0.67, 0.76 (+-8 / 16 and +-8 / 16 / 24 degrees did as
+// well but for the YCB mug); with the distances too 0.78, 0.80, 0.69, 0.76 (+-4 / 8 / 12%: 0.79,
+// 0.80, 0.68, 0.78; +-4 / 8%: 0.76, 0.80, 0.68, 0.77).
 const std::vector<ObjectTurn>& KeptMatchTurns();
 
 // The search options match-online (and bench_match) search with when the matches are refined:

@@ -401,35 +401,48 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
     }
 }
 
-TEST(MatchRefinement, TiltsFindTheLatitudeALocalRefinementMisses) {
+TEST(MatchRefinement, TiltsAndDistanceStepsFindWhatALocalRefinementMisses) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
   const auto& finest = models.models[0].levels.front();
   auto angle_deg = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
     return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / M_PI;
   };
-  for (const double deg : {-14.0, 14.0})
+  // Tilted by 14 degrees towards or away from the camera, or 10% nearer or further.
+  struct Move {
+    bool tilt;
+    double amount;
+  };
+  for (const Move move : {Move{true, -14.0}, Move{true, 14.0}, Move{false, -0.18}, Move{false, 0.18}})
     for (std::size_t v : {finest.views.size() / 3, 2 * finest.views.size() / 3}) {
       const Eigen::Isometry3d truth = finest.views[v].camera_from_object;
       const auto pyramid = BuildGradientPyramid(f.Frame(truth), {1, 10.f});
-      // The teapot tilted towards or away from the camera about its centre.
       const Eigen::Vector3d centre = truth.inverse() * Eigen::Vector3d(0, 0, finest.views[v].distance_m);
-      const Eigen::Vector3d eye = truth.inverse() * Eigen::Vector3d::Zero();
-      Eigen::Isometry3d tilt = Eigen::Isometry3d::Identity();
-      tilt.translate(centre);
-      tilt.rotate(Eigen::AngleAxisd(deg * M_PI / 180, Eigen::Vector3d::UnitZ().cross(eye - centre).normalized()));
-      tilt.translate(-centre);
-      const Eigen::Isometry3d start = truth * tilt;
+      Eigen::Isometry3d start = truth;
+      if (move.tilt) {
+        const Eigen::Vector3d eye = truth.inverse() * Eigen::Vector3d::Zero();
+        Eigen::Isometry3d tilt = Eigen::Isometry3d::Identity();
+        tilt.translate(centre);
+        tilt.rotate(Eigen::AngleAxisd(move.amount * M_PI / 180, Eigen::Vector3d::UnitZ().cross(eye - centre).normalized()));
+        tilt.translate(-centre);
+        start = truth * tilt;
+      } else {
+        start.pretranslate(move.amount * (truth * centre));
+      }
       RefinedMatch r;
       double roll = 0;
       r.view = NearestView(models, 0, start, &roll);
       r.points = ViewEdgePoints(finest.views[std::size_t(r.view)], roll);
       r.pose = RefinePose(r.points, pyramid[0], f.range.camera, start);
-      const double local = angle_deg(r.pose.camera_from_object, truth);
+      auto off = [&](const Eigen::Isometry3d& p) {
+        return move.tilt ? angle_deg(p, truth) : 100 * std::abs((p * centre).norm() / (truth * centre).norm() - 1);
+      };
+      const double local = off(r.pose.camera_from_object);
       RefineTurns(models, 0, pyramid[0], f.range.camera, &r, KeptMatchTurns());
-      const double turned = angle_deg(r.pose.camera_from_object, truth);
-      EXPECT_GT(local, 6.0) << "view " << v << ", " << deg << " deg: the local refinement alone should stay far off";
-      EXPECT_LT(turned, 3.0) << "view " << v << ", " << deg << " deg: " << local << " -> " << turned << " deg";
+      const double moved = off(r.pose.camera_from_object);
+      const char* unit = move.tilt ? " deg" : "% of the distance";
+      EXPECT_GT(local, move.tilt ? 6.0 : 3.0) << "view " << v << ", " << move.amount << ": the local refinement alone should stay far off";
+      EXPECT_LT(moved, move.tilt ? 3.0 : 1.0) << "view " << v << ", " << move.amount << ": " << local << " -> " << moved << unit;
     }
 }
 
