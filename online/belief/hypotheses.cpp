@@ -50,7 +50,7 @@ BeliefResult GroupHypotheses(const std::vector<ObjectDetection>& dets, const std
     const ObjectDetection& d = dets[std::size_t(i)];
     Hypothesis* joined = nullptr;
     for (auto& h : hyps) {
-      bool ok = h.label == d.label;
+      bool ok = h.label == d.label && d.score >= o.min_relative_score * dets[std::size_t(h.detections.front())].score;
       for (int j : h.detections) ok = ok && Agree(d, dets[std::size_t(j)], focal_px, o);
       if (ok) {
         joined = &h;

@@ -1,7 +1,8 @@
 #pragma once
 // Multi-model belief (Klank et al. ICRA 2009, Table V): every model of a query (inliers and
 // morphs) is searched, and detections of different models that agree on one object are grouped
-// into one object hypothesis. Two detections agree when they are of the same query (label),
+// into one object hypothesis (of detections scoring at least min_relative_score of its best
+// member's). Two detections agree when they are of the same query (label),
 // their image boxes overlap, and their 3D positions are consistent: within a share of the object's
 // size when both are metric (stereo), or at distances whose ratio a size difference between the
 // models can explain when either is monocular. The belief of a hypothesis is the summed score of
@@ -39,6 +40,11 @@ struct BeliefOptions {
   double metric_tolerance = 0.3;      // of the object's size (its box at its depth), between metric positions across the line of sight
   double metric_depth_tolerance = 0.08;  // of the distance, between metric positions along it (stereo scales of models differ by that much)
   double max_distance_ratio = 1.35;   // between monocular distances (models differ in size by up to this)
+  // A detection joins a hypothesis only at this share of its strongest member's score at least:
+  // models of the object score alike there (on the demo's mug 0.73-0.84 of the best), and one
+  // that explains it far worse is another shape fitting a part (a bowl at a pitcher: 0.61 against
+  // the pitcher models' 0.97, once the kept matches were also tried at other distances).
+  double min_relative_score = 0.7;
 };
 
 struct BeliefResult {

@@ -42,6 +42,21 @@ TEST(Hypotheses, ModelsThatAgreeFormOneHypothesisAndTheOutlierIsUnsupported) {
   EXPECT_EQ(r.hypotheses[0].detections, (std::vector<int>{3}));
 }
 
+TEST(Hypotheses, AModelScoringFarUnderTheBestOneThereDoesNotSupportIt) {
+  // Three models at one place; the third explains it far worse (another shape fitting a part).
+  std::vector<ObjectDetection> dets = {Det(0, 0.95, {300, 200, 50, 60}, {0, 0, 1.0}, true), Det(1, 0.9, {301, 200, 50, 60}, {0, 0, 1.0}, true),
+                                       Det(2, 0.6, {300, 201, 50, 60}, {0, 0, 1.0}, true)};
+  BeliefResult r = GroupHypotheses(dets, kModels, 525);
+  const Hypothesis& best = r.hypotheses[std::size_t(r.chosen.at("mug"))];
+  EXPECT_EQ(best.detections, (std::vector<int>{0, 1}));
+  EXPECT_FALSE(r.model_supports.at(2));
+  // At 0.7 of the best's score it joins.
+  dets[2].score = 0.7 * 0.95 + 1e-9;
+  r = GroupHypotheses(dets, kModels, 525);
+  EXPECT_EQ(r.hypotheses[std::size_t(r.chosen.at("mug"))].detections, (std::vector<int>{0, 1, 2}));
+  EXPECT_TRUE(r.model_supports.at(2));
+}
+
 TEST(Hypotheses, PositionsMustAgreeIn3DNotOnlyInTheImage) {
   // Same image box, but 25 cm apart in depth (stereo): two objects one behind the other.
   std::vector<ObjectDetection> dets = {Det(0, 0.9, {300, 200, 50, 60}, {0, 0, 1.0}, true), Det(1, 0.8, {300, 200, 50, 60}, {0, 0, 1.25}, true)};
