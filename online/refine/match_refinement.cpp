@@ -266,6 +266,15 @@ void RefineTurns(const SearchModels& models, int model, const GradientLevel& lev
   }
 }
 
+RefineOptions PolishOptions() {
+  RefineOptions polish;
+  polish.search_px = 2;
+  polish.final_tukey_px = kPolishTukeyPx;
+  polish.interpolate = true;
+  polish.converged_px = 0;
+  return polish;
+}
+
 void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns) {
   if (r->on_subset) {
     r->pose = RefinePose(r->points, level, k, r->pose.camera_from_object);
@@ -276,13 +285,8 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
   // The pose reported: polished from where it stands, with interpolated edges and Tukey's c
   // narrowing to kPolishTukeyPx, all iterations (not stopped at the convergence test, whose
   // jitter of a few hundredths of a pixel is worth a few hundredths of a degree).
-  RefineOptions polish;
-  polish.search_px = 2;
-  polish.final_tukey_px = kPolishTukeyPx;
-  polish.interpolate = true;
-  polish.converged_px = 0;
   const double score = r->pose.score;
-  r->pose = RefinePose(r->points, level, k, r->pose.camera_from_object, polish);
+  r->pose = RefinePose(r->points, level, k, r->pose.camera_from_object, PolishOptions());
   r->pose.score = score;
 }
 

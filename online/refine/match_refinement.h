@@ -111,6 +111,9 @@ SearchOptions SearchOptionsForRefinement(const SearchOptions& options);
 // 0.6-0.67 m the median translation error went 2.6 -> 0.7 mm (distance 0.42% -> 0.11% short)
 // and the rotation 0.33 -> 0.23 degrees; c 0.6 / 0.85 gave 0.8 mm, 20 iterations 0.6 mm.
 constexpr double kPolishTukeyPx = 0.7;
+// The options of that polish: from a 2 px search range, interpolated edges, Tukey's c narrowing
+// to kPolishTukeyPx, all iterations.
+RefineOptions PolishOptions();
 void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns);
 
 }  // namespace protofind

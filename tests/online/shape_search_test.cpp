@@ -264,6 +264,11 @@ TEST(ShapeSearch, FurtherPlacesReachAPartlyHiddenObjectTheCandidateQuotaLeftOut)
   EXPECT_TRUE(found_near(with_places, cut));
 }
 
+// The angle between two poses' rotations, in degrees.
+double AngleDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / M_PI;
+}
+
 // Mean distance, in pixels, between the projections of the view's points under two poses.
 double Reprojection(const std::vector<EdgePoint>& points, const CameraIntrinsics& k, const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   double sum = 0;
@@ -324,11 +329,7 @@ TEST(PoseRefinement, PolishPlacesTheEdgesWithinATenthOfAPixel) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
   const auto& finest = models.models[0].levels.front();
-  RefineOptions polish;
-  polish.search_px = 2;
-  polish.final_tukey_px = kPolishTukeyPx;
-  polish.interpolate = true;
-  polish.converged_px = 0;
+  const RefineOptions polish = PolishOptions();
   double sum_plain = 0, sum_polished = 0;
   int n = 0;
   for (std::size_t v : {std::size_t(5), finest.views.size() / 2, finest.views.size() - 4}) {
@@ -367,9 +368,6 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
   const auto& finest = models.models[0].levels.front();
-  auto angle_deg = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
-    return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / M_PI;
-  };
   // 20 and 80 degrees: one round of turns; 140: beyond the largest turn (96), so rounds from
   // where the first one leads.
   for (const double deg : {20.0, 80.0, 140.0})
@@ -388,15 +386,15 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
       r.view = NearestView(models, 0, start, &roll);
       r.points = ViewEdgePoints(finest.views[std::size_t(r.view)], roll);
       r.pose = RefinePose(r.points, pyramid[0], f.range.camera, start);
-      const double local = angle_deg(r.pose.camera_from_object, truth);
+      const double local = AngleDeg(r.pose.camera_from_object, truth);
       EXPECT_GT(local, 8.0) << "view " << v << ", " << deg << " deg: the local refinement alone should stay far off";
       if (deg > 96) {
         RefinedMatch one_round = r;
         RefineTurns(models, 0, pyramid[0], f.range.camera, &one_round, KeptMatchTurns(), {}, 1);
-        EXPECT_GT(angle_deg(one_round.pose.camera_from_object, truth), 8.0) << "view " << v << ": one round cannot turn " << deg << " deg";
+        EXPECT_GT(AngleDeg(one_round.pose.camera_from_object, truth), 8.0) << "view " << v << ": one round cannot turn " << deg << " deg";
       }
       RefineTurns(models, 0, pyramid[0], f.range.camera, &r, KeptMatchTurns());
-      const double turned = angle_deg(r.pose.camera_from_object, truth);
+      const double turned = AngleDeg(r.pose.camera_from_object, truth);
       EXPECT_LT(turned, 4.0) << "view " << v << ", " << deg << " deg: " << local << " -> " << turned << " deg";
     }
 }
@@ -405,9 +403,6 @@ TEST(MatchRefinement, TiltsAndDistanceStepsFindWhatALocalRefinementMisses) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
   const auto& finest = models.models[0].levels.front();
-  auto angle_deg = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
-    return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / M_PI;
-  };
   // Tilted by 14 degrees towards or away from the camera, or 10% nearer or further.
   struct Move {
     bool tilt;
@@ -435,7 +430,7 @@ TEST(MatchRefinement, TiltsAndDistanceStepsFindWhatALocalRefinementMisses) {
       r.points = ViewEdgePoints(finest.views[std::size_t(r.view)], roll);
       r.pose = RefinePose(r.points, pyramid[0], f.range.camera, start);
       auto off = [&](const Eigen::Isometry3d& p) {
-        return move.tilt ? angle_deg(p, truth) : 100 * std::abs((p * centre).norm() / (truth * centre).norm() - 1);
+        return move.tilt ? AngleDeg(p, truth) : 100 * std::abs((p * centre).norm() / (truth * centre).norm() - 1);
       };
       const double local = off(r.pose.camera_from_object);
       RefineTurns(models, 0, pyramid[0], f.range.camera, &r, KeptMatchTurns());
