@@ -108,7 +108,8 @@ namespace {
 Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const GradientLevel& level, const CameraIntrinsics& k,
                                 const Eigen::Isometry3d& pose, int reach_px, double* best_fit) {
   struct Projected {
-    float x, y, nx, ny;
+    int x, y;  // the pixel nearest to the projection
+    float nx, ny;
   };
   std::vector<Projected> pts;
   pts.reserve(points.size());
@@ -116,17 +117,19 @@ Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const Grad
     const Eigen::Vector3d c = pose * p.point_m;
     if (c.z() <= 1e-6) continue;
     const Eigen::Vector2d u = k.Project(c);
-    pts.push_back({float(u.x()), float(u.y()), float(std::cos(p.normal_rad)), float(std::sin(p.normal_rad))});
+    pts.push_back({int(std::lround(float(u.x()))), int(std::lround(float(u.y()))), float(std::cos(p.normal_rad)), float(std::sin(p.normal_rad))});
   }
   *best_fit = 0;
   if (pts.empty()) return pose;
   const int w = level.direction.cols, h = level.direction.rows;
+  const float* dir = level.direction.ptr<float>(0);
+  const std::size_t row = level.direction.step1();
   auto fit = [&](int dx, int dy) {
     double sum = 0;
     for (const auto& p : pts) {
-      const int x = int(std::lround(p.x)) + dx, y = int(std::lround(p.y)) + dy;
+      const int x = p.x + dx, y = p.y + dy;
       if (x < 0 || y < 0 || x >= w || y >= h) continue;
-      const float* g = level.direction.ptr<float>(y) + 2 * x;
+      const float* g = dir + std::size_t(y) * row + 2 * std::size_t(x);
       sum += std::abs(p.nx * g[0] + p.ny * g[1]);
     }
     return sum;
