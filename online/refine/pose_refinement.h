@@ -51,7 +51,8 @@ struct RefineOptions {
 
 // The options that go on with a refinement stopped after `done` of `o`'s iterations: the search
 // range it had narrowed to and the iterations it had left (with the points' tangents from its
-// start pose, EdgePoint::tangent_m, the same steps as one refinement).
+// start pose, EdgePoint::tangent_m, the same steps as one refinement). Tukey's c is carried only
+// as the search range sets it: with final_tukey_px, its narrowing starts over.
 RefineOptions ContinuedAfter(const RefineOptions& o, int done);
 
 struct RefinedPose {
