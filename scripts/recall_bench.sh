@@ -5,6 +5,7 @@
 # match-online with its defaults and with --no-up-turns, judged by eval at MSPD <= 10 px, with the
 # false positives per 100 frames.
 #   scripts/recall_bench.sh [OUT_DIR] [FRAMES] [CLASS...]   (defaults: recall-bench-output 30 mug teapot pitcher)
+#   PROTOFIND_RECALL_SEED  the scenes' seed (default 7; the 90-frame sets of the issue notes: 11)
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${PROTOFIND_BUILD_DIR:-$root/build}
@@ -25,7 +26,7 @@ for model in "${models[@]}"; do
   "$pf" --log-level warn build-views --models "$model" --pose-range "$out/range.yaml" --out "$dir/pack.h5" --max-views-per-level 20000 >/dev/null
   for occlusion in 0 0.25; do
     set_dir="$dir/occlusion_$occlusion"
-    "$pf" --log-level warn render-scenes --models "$model" --pose-range "$out/range.yaml" --out "$set_dir" --frames "$frames" --seed 7 \
+    "$pf" --log-level warn render-scenes --models "$model" --pose-range "$out/range.yaml" --out "$set_dir" --frames "$frames" --seed "${PROTOFIND_RECALL_SEED:-7}" \
       --clutter 3 --occlusion "$occlusion" --scale-range 1 1 >/dev/null
     echo "== $name: $frames frames at 0.5-0.9 m, occluder hiding up to $occlusion of the target"
     for flags in "" "--no-up-turns"; do
