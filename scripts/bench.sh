@@ -71,7 +71,7 @@ rm -rf "$out/match_pack.h5" "$out/match_pack.h5.parts" "$out/match_scenes"
 echo "-- pose accuracy of match-online on the same frames, the true size given (bars: median rotation <= 0.35 deg, translation <= 0.12% of the distance)"
 "$build/online/match-online" --log-level warn --packs "$out/match_pack.h5" --calib "$out/match_scenes/calibration/camera.yml" \
   --input "$out/match_scenes/test/000001/rgb" --obj-id 1 > "$out/match_detections.jsonl"
-"$build/offline/protofind" --log-level warn eval --gt "$out/match_scenes" --detections "$out/match_detections.jsonl" | grep -E "^(object|all)|distance error"
+"$build/offline/protofind" --log-level warn eval --gt "$out/match_scenes" --detections "$out/match_detections.jsonl" | grep -E "^(object|all)|translation error|distance error"
 
 echo
 echo "== stereo scale and distance at 0.8-1.6 m (bars: median errors <= 1%)"

@@ -190,22 +190,9 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   // number of iterations (a start some pixels off needs them before its score tells; refining
   // all twelve of the turns to 48 degrees cost twice as much for one frame in 240 of the recall
   // bench). The best of those is refined on all its points, then compared with the pose as it is.
-  const Eigen::Vector3d eye = r->pose.camera_from_object.inverse() * Eigen::Vector3d::Zero();  // object frame
-  const Eigen::Vector3d tilt_axis = Eigen::Vector3d::UnitZ().cross(eye - centre).normalized();
   std::vector<RefinedMatch> turns(object_turns.size());
   tbb::parallel_for(std::size_t(0), object_turns.size(), [&](std::size_t i) {
-    const ObjectTurn& ot = object_turns[i];
-    Eigen::Isometry3d turned = r->pose.camera_from_object;
-    if (ot.kind == ObjectTurn::Kind::kDistance) {
-      // The centre along its line of sight.
-      turned.pretranslate(ot.amount * (r->pose.camera_from_object * centre));
-    } else {
-      Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
-      turn.translate(centre);
-      turn.rotate(Eigen::AngleAxisd(ot.amount, ot.kind == ObjectTurn::Kind::kTilt ? tilt_axis : Eigen::Vector3d::UnitZ()));
-      turn.translate(-centre);
-      turned = turned * turn;
-    }
+    const Eigen::Isometry3d turned = TurnedPose(r->pose.camera_from_object, centre, object_turns[i]);
     RefinedMatch& t = turns[i];
     double roll = 0;
     t.view = NearestView(models, model, turned, &roll);
@@ -245,6 +232,24 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
 }
 
 }  // namespace
+
+Eigen::Isometry3d TurnedPose(const Eigen::Isometry3d& pose, const Eigen::Vector3d& centre, const ObjectTurn& turn) {
+  Eigen::Isometry3d turned = pose;
+  if (turn.kind == ObjectTurn::Kind::kDistance) {
+    turned.pretranslate(turn.amount * (pose * centre));  // the centre along its line of sight
+    return turned;
+  }
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
+  if (turn.kind == ObjectTurn::Kind::kTilt) {
+    const Eigen::Vector3d eye = pose.inverse() * Eigen::Vector3d::Zero();  // object frame
+    axis = axis.cross(eye - centre).normalized();
+  }
+  Eigen::Isometry3d about = Eigen::Isometry3d::Identity();
+  about.translate(centre);
+  about.rotate(Eigen::AngleAxisd(turn.amount, axis));
+  about.translate(-centre);
+  return turned * about;
+}
 
 void RefineTurns(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                  const std::vector<ObjectTurn>& turns, const RefineOptions& options, int max_rounds) {

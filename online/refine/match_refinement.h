@@ -70,6 +70,10 @@ struct ObjectTurn {
   bool none() const { return amount == 0; }
 };
 
+// `pose` (camera from object) moved by `turn` about `centre` (object frame: the centre the
+// model's views look at).
+Eigen::Isometry3d TurnedPose(const Eigen::Isometry3d& pose, const Eigen::Vector3d& centre, const ObjectTurn& turn);
+
 // The pose turned by each of `turns`, each refined from the view nearest to it; the best-scoring
 // one replaces `r` if it scores higher; then again from there, up to `max_rounds` rounds while a
 // turn wins (an object whose body repeats every few tens of degrees, a faceted pitcher, can sit a

@@ -269,6 +269,16 @@ double AngleDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / M_PI;
 }
 
+// The nearest view's edge points refined from `start` (as a kept match's are, before its turns).
+RefinedMatch RefinedFrom(const SearchModels& models, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Isometry3d& start) {
+  RefinedMatch r;
+  double roll = 0;
+  r.view = NearestView(models, 0, start, &roll);
+  r.points = ViewEdgePoints(models.models[0].levels.front().views[std::size_t(r.view)], roll);
+  r.pose = RefinePose(r.points, level, k, start);
+  return r;
+}
+
 // Mean distance, in pixels, between the projections of the view's points under two poses.
 double Reprojection(const std::vector<EdgePoint>& points, const CameraIntrinsics& k, const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   double sum = 0;
@@ -376,16 +386,8 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
       const auto pyramid = BuildGradientPyramid(f.Frame(truth), {1, 10.f});
       // The teapot turned about its up axis, through the centre the views look at.
       const Eigen::Vector3d centre = truth.inverse() * Eigen::Vector3d(0, 0, finest.views[v].distance_m);
-      Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
-      turn.translate(centre);
-      turn.rotate(Eigen::AngleAxisd(deg * M_PI / 180, Eigen::Vector3d::UnitZ()));
-      turn.translate(-centre);
-      const Eigen::Isometry3d start = truth * turn;
-      RefinedMatch r;
-      double roll = 0;
-      r.view = NearestView(models, 0, start, &roll);
-      r.points = ViewEdgePoints(finest.views[std::size_t(r.view)], roll);
-      r.pose = RefinePose(r.points, pyramid[0], f.range.camera, start);
+      const Eigen::Isometry3d start = TurnedPose(truth, centre, {ObjectTurn::Kind::kUp, deg * M_PI / 180});
+      RefinedMatch r = RefinedFrom(models, pyramid[0], f.range.camera, start);
       const double local = AngleDeg(r.pose.camera_from_object, truth);
       EXPECT_GT(local, 8.0) << "view " << v << ", " << deg << " deg: the local refinement alone should stay far off";
       if (deg > 96) {
@@ -403,7 +405,7 @@ TEST(MatchRefinement, TiltsAndDistanceStepsFindWhatALocalRefinementMisses) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
   const auto& finest = models.models[0].levels.front();
-  // Tilted by 14 degrees towards or away from the camera, or 10% nearer or further.
+  // Tilted by 14 degrees towards or away from the camera, or 18% nearer or further.
   struct Move {
     bool tilt;
     double amount;
@@ -413,22 +415,9 @@ TEST(MatchRefinement, TiltsAndDistanceStepsFindWhatALocalRefinementMisses) {
       const Eigen::Isometry3d truth = finest.views[v].camera_from_object;
       const auto pyramid = BuildGradientPyramid(f.Frame(truth), {1, 10.f});
       const Eigen::Vector3d centre = truth.inverse() * Eigen::Vector3d(0, 0, finest.views[v].distance_m);
-      Eigen::Isometry3d start = truth;
-      if (move.tilt) {
-        const Eigen::Vector3d eye = truth.inverse() * Eigen::Vector3d::Zero();
-        Eigen::Isometry3d tilt = Eigen::Isometry3d::Identity();
-        tilt.translate(centre);
-        tilt.rotate(Eigen::AngleAxisd(move.amount * M_PI / 180, Eigen::Vector3d::UnitZ().cross(eye - centre).normalized()));
-        tilt.translate(-centre);
-        start = truth * tilt;
-      } else {
-        start.pretranslate(move.amount * (truth * centre));
-      }
-      RefinedMatch r;
-      double roll = 0;
-      r.view = NearestView(models, 0, start, &roll);
-      r.points = ViewEdgePoints(finest.views[std::size_t(r.view)], roll);
-      r.pose = RefinePose(r.points, pyramid[0], f.range.camera, start);
+      const Eigen::Isometry3d start = move.tilt ? TurnedPose(truth, centre, {ObjectTurn::Kind::kTilt, move.amount * M_PI / 180})
+                                                : TurnedPose(truth, centre, {ObjectTurn::Kind::kDistance, move.amount});
+      RefinedMatch r = RefinedFrom(models, pyramid[0], f.range.camera, start);
       auto off = [&](const Eigen::Isometry3d& p) {
         return move.tilt ? AngleDeg(p, truth) : 100 * std::abs((p * centre).norm() / (truth * centre).norm() - 1);
       };
