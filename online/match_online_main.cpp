@@ -149,19 +149,29 @@ cv::Rect2d PointsBox(const std::vector<Eigen::Vector2d>& points) {
 
 // Per model, strongest first, those not overlapping a stronger one of the same model by more than
 // `max_overlap` (box IoU), at most `num_matches` (0: any number) per model.
-std::vector<Found> StrongestPerModel(std::vector<Found> all, double max_overlap, int num_matches) {
-  std::stable_sort(all.begin(), all.end(), [](const Found& a, const Found& b) {
-    return a.m.model != b.m.model ? a.m.model < b.m.model : a.rm.pose.score > b.rm.pose.score;
+// (Their indices into `all`.)
+std::vector<std::size_t> StrongestPerModelIndices(const std::vector<Found>& all, double max_overlap, int num_matches) {
+  std::vector<std::size_t> order(all.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return all[a].m.model != all[b].m.model ? all[a].m.model < all[b].m.model : all[a].rm.pose.score > all[b].rm.pose.score;
   });
-  std::vector<Found> out;
+  std::vector<std::size_t> out;
   std::map<int, int> per_model;
-  for (auto& fd : all) {
+  for (std::size_t i : order) {
+    const Found& fd = all[i];
     bool overlaps = false;
-    for (const auto& k : out) overlaps = overlaps || (k.m.model == fd.m.model && BoxIoU(k.m.box, fd.m.box) > max_overlap);
+    for (std::size_t k : out) overlaps = overlaps || (all[k].m.model == fd.m.model && BoxIoU(all[k].m.box, fd.m.box) > max_overlap);
     if (overlaps || (num_matches > 0 && per_model[fd.m.model] >= num_matches)) continue;
     per_model[fd.m.model]++;
-    out.push_back(std::move(fd));
+    out.push_back(i);
   }
+  return out;
+}
+
+std::vector<Found> StrongestPerModel(std::vector<Found> all, double max_overlap, int num_matches) {
+  std::vector<Found> out;
+  for (std::size_t i : StrongestPerModelIndices(all, max_overlap, num_matches)) out.push_back(std::move(all[i]));
   return out;
 }
 
@@ -334,12 +344,27 @@ int Run(const Options& o) {
         }
         refined.push_back(std::move(fd));
       }
-      std::vector<Found> out = StrongestPerModel(std::move(refined), options.max_overlap, options.num_matches);
-      // The detections kept: refined once more from the views nearest to their poses.
-      if (o.refine) {
-        tbb::parallel_for(std::size_t(0), out.size(), [&](std::size_t i) {
-          Found& fd = out[i];
-          RefineKeptMatch(*packs[pi], fd.m.model, pyramid[0], packs[pi]->camera, &fd.rm, o.up_turns);
+      std::vector<Found> out;
+      if (!o.refine) {
+        out = StrongestPerModel(std::move(refined), options.max_overlap, options.num_matches);
+      } else {
+        // The detections kept, each with its rivals at its place (KeptRivals): refined once more
+        // from the views nearest to their poses, turned, polished; the best final score wins.
+        const std::vector<std::size_t> chosen = StrongestPerModelIndices(refined, options.max_overlap, options.num_matches);
+        std::vector<Match> ranked_matches;
+        std::vector<double> ranking_scores;
+        for (const auto& fd : refined) {
+          ranked_matches.push_back(fd.m);
+          ranking_scores.push_back(fd.rm.pose.score);
+        }
+        out.resize(chosen.size());
+        tbb::parallel_for(std::size_t(0), chosen.size(), [&](std::size_t c) {
+          const std::vector<std::size_t> rivals = KeptRivals(ranked_matches, ranking_scores, chosen[c], options.max_overlap);
+          std::vector<RefinedMatch> rms;
+          for (std::size_t i : rivals) rms.push_back(refined[i].rm);
+          const std::size_t best = RefineKeptRivals(*packs[pi], refined[chosen[c]].m.model, pyramid[0], packs[pi]->camera, &rms, o.up_turns);
+          out[c] = refined[rivals[best]];
+          out[c].rm = std::move(rms[best]);
         });
         // Boxes of the edge points at the refined poses; two matches of one model that converged
         // onto one object (their search boxes overlapped too little for the overlap test) keep

@@ -298,6 +298,35 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
   r->pose.score = score;
 }
 
+std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap) {
+  std::vector<std::size_t> out;
+  for (std::size_t i = 0; i < matches.size(); ++i) {
+    if (i == kept || (matches[i].model == matches[kept].model && BoxIoU(matches[i].box, matches[kept].box) > max_overlap &&
+                      ranking_scores[i] >= ranking_scores[kept] - kRivalMargin)) {
+      out.push_back(i);
+    }
+  }
+  std::stable_sort(out.begin(), out.end(), [&](std::size_t a, std::size_t b) {
+    return (a == kept) != (b == kept) ? a == kept : ranking_scores[a] > ranking_scores[b];
+  });
+  if (out.size() > kKeptRivals) out.resize(kKeptRivals);
+  return out;
+}
+
+std::size_t RefineKeptRivals(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, std::vector<RefinedMatch>* rivals,
+                             bool up_turns) {
+  std::vector<RefinedMatch>& r = *rivals;
+  if (r.empty()) return 0;
+  RefineKeptMatch(models, model, level, k, &r[0], up_turns);
+  if (r.size() == 1 || r[0].pose.score >= kSureScore) return 0;
+  tbb::parallel_for(std::size_t(1), r.size(), [&](std::size_t i) { RefineKeptMatch(models, model, level, k, &r[i], up_turns); });
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < r.size(); ++i) {  // in order: the first of equal scores, whatever the thread count
+    if (r[i].pose.score > r[best].pose.score) best = i;
+  }
+  return best;
+}
+
 SearchOptions SearchOptionsForRefinement(const SearchOptions& options) {
   SearchOptions so = options;
   if (so.num_matches > 0) so.num_matches *= kSearchMatchesPerMatch;

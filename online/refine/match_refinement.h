@@ -120,4 +120,28 @@ constexpr double kPolishTukeyPx = 0.7;
 RefineOptions PolishOptions();
 void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns);
 
+// A kept detection's rivals: the ranking's score (RefineForRanking: a subset, few iterations)
+// often puts a view that RefineKeptMatch would take to the truth a few hundredths behind another
+// at the same place, most of all with the object partly hidden (YCB mug up to 25% hidden, 90
+// frames: of 10 frames where the true pose outscored the reported one, 8 had a match at the place,
+// ranked 2nd to 8th, that RefineKeptMatch took to the truth). So when the kept detection ends
+// under kSureScore, the kept refinement runs for its rivals too and the best final score wins.
+// The rivals of matches[kept]: the matches of its model whose search boxes overlap its box by
+// more than `max_overlap` and whose ranking score (`ranking_scores`, one per match) is at least
+// its own less kRivalMargin; matches[kept] first, then best first, at most kKeptRivals in all.
+// On the four 90-frame hidden sets of the recall bench (generated mug, YCB mug, teapot, pitcher)
+// recall went 0.77 / 0.69 / 0.86 / 0.83 -> 0.79 / 0.79 / 0.93 / 0.89; without kSureScore (every
+// detection's rivals refined) 0.82 / 0.79 / 0.94 / 0.89, but the bench_match frames took three
+// times as long (their detections end at 0.70-0.83; with kSureScore 0.7 they take 8% longer,
+// with 0.75 twice as long). At most 4 rivals within 0.1: 0.79 / 0.76 / 0.92 / 0.88.
+constexpr std::size_t kKeptRivals = 8;
+constexpr double kRivalMargin = 0.15;
+constexpr double kSureScore = 0.7;
+std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap);
+// RefineKeptMatch for rivals[0] (the kept detection), and when it ends under kSureScore for the
+// others too; the index of the one with the best final score (the first of equal ones). Rivals
+// not needed are left as they were.
+std::size_t RefineKeptRivals(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, std::vector<RefinedMatch>* rivals,
+                             bool up_turns);
+
 }  // namespace protofind

@@ -144,20 +144,26 @@ int main(int argc, char** argv) {
         const auto matches = Search(models, pyramid, SearchOptionsForRefinement(o));
         stages->search += Seconds(t);
         t = std::chrono::steady_clock::now();
-        // As match-online: every match refined, the best one refined again from its nearest views
-        // and (unless --no-up-turns) tried turned about the up axis.
+        // As match-online: every match refined, the best one and its rivals refined again from
+        // their nearest views and (unless --no-up-turns) turned, the best final score kept.
         std::vector<RefinedMatch> all = RefineForRanking(models, matches, pyramid[0], k, o.max_overlap);
         stages->ranking += Seconds(t);
-        RefinedMatch chosen;
-        for (auto& r : all) {
-          if (r.pose.score > best) {
-            best = r.pose.score;
-            chosen = std::move(r);
+        std::size_t chosen = 0;
+        std::vector<double> scores;
+        for (std::size_t i = 0; i < all.size(); ++i) {
+          scores.push_back(all[i].pose.score);
+          if (all[i].pose.score > best) {
+            best = all[i].pose.score;
+            chosen = i;
           }
         }
         if (best >= 0) {
-          RefineKeptMatch(models, 0, pyramid[0], k, &chosen, turns);
-          at = k.Project(chosen.pose.camera_from_object * centre);
+          const std::vector<std::size_t> rivals = KeptRivals(matches, scores, chosen, o.max_overlap);
+          std::vector<RefinedMatch> rms;
+          for (std::size_t i : rivals) rms.push_back(std::move(all[i]));
+          const RefinedMatch& kept = rms[RefineKeptRivals(models, 0, pyramid[0], k, &rms, turns)];
+          best = kept.pose.score;
+          at = k.Project(kept.pose.camera_from_object * centre);
         }
         stages->refine += Seconds(t);
         if (best >= 0.6 && (at - truth_px(f)).norm() <= 10) ++*found;

@@ -430,6 +430,65 @@ TEST(MatchRefinement, TiltsAndDistanceStepsFindWhatALocalRefinementMisses) {
     }
 }
 
+TEST(MatchRefinement, KeptRivalsAreTheMatchesAtItsPlaceWithinTheMargin) {
+  std::vector<Match> matches;
+  std::vector<double> scores;
+  auto add = [&](int model, double x, double score) {
+    Match m;
+    m.model = model;
+    m.box = cv::Rect2d(x, 100, 50, 50);
+    matches.push_back(m);
+    scores.push_back(score);
+  };
+  add(0, 100, 0.60);  // 0: the kept one
+  add(0, 105, 0.55);  // 1: a rival
+  add(0, 100, 0.60 - kRivalMargin - 0.01);  // 2: too far behind
+  add(1, 100, 0.58);  // 3: another model
+  add(0, 300, 0.59);  // 4: another place
+  add(0, 98, 0.62);   // 5: a rival that ranks above the kept one
+  for (int i = 0; i < 10; ++i) add(0, 102, 0.50);  // 6-15: rivals, more than the cap holds
+  const std::vector<std::size_t> rivals = KeptRivals(matches, scores, 0, 0.5);
+  ASSERT_EQ(rivals.size(), kKeptRivals);
+  EXPECT_EQ(rivals[0], 0u);  // the kept one first
+  EXPECT_EQ(rivals[1], 5u);
+  EXPECT_EQ(rivals[2], 1u);
+  for (std::size_t j = 3; j < rivals.size(); ++j) EXPECT_EQ(rivals[j], j + 3) << "then the equal ones in order";
+  // Alone at its place, a match is its own only rival.
+  EXPECT_EQ(KeptRivals(matches, scores, 4, 0.5), std::vector<std::size_t>{4});
+}
+
+TEST(MatchRefinement, RivalsAreRefinedOnlyWhenTheKeptOneEndsUnsure) {
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = models.models[0].levels.front();
+  // A view whose pose the kept refinement ends at with a score above kSureScore (0.77).
+  const Eigen::Isometry3d truth = finest.views[2 * finest.views.size() / 3].camera_from_object;
+  const auto pyramid = BuildGradientPyramid(f.Frame(truth), {1, 10.f});
+  const CameraIntrinsics& k = f.range.camera;
+  const double z = truth.translation().z();
+  auto moved = [&](double px) {
+    Eigen::Isometry3d p = truth;
+    p.pretranslate(Eigen::Vector3d(px * z / k.fx, 0.5 * px * z / k.fy, 0));
+    return p;
+  };
+  // One start on the plain background 80 px beside the teapot (nothing to pull it there), one
+  // 3 px off it.
+  const RefinedMatch lost = RefinedFrom(models, pyramid[0], k, moved(80));
+  const RefinedMatch near = RefinedFrom(models, pyramid[0], k, moved(3));
+  ASSERT_LT(lost.pose.score, 0.3);
+  // The kept one lost: its rival wins, at the truth.
+  std::vector<RefinedMatch> rivals = {lost, near};
+  EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, true), 1u);
+  EXPECT_GE(rivals[1].pose.score, kSureScore);
+  EXPECT_LT(AngleDeg(rivals[1].pose.camera_from_object, truth), 1.0);
+  EXPECT_LT(Reprojection(rivals[1].points, k, rivals[1].pose.camera_from_object, truth), 0.5);
+  // The kept one sure: it stays, and its rival is not refined.
+  rivals = {near, lost};
+  EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, true), 0u);
+  EXPECT_GE(rivals[0].pose.score, kSureScore);
+  EXPECT_TRUE(rivals[1].pose.camera_from_object.matrix() == lost.pose.camera_from_object.matrix());
+}
+
 TEST(MatchRefinement, RankingInTwoStagesGoesOnAsOneRefinementAndStopsOnlyTheFarBehind) {
   // The teapot at a view of the pack, searched with the matches the refinement ranks (16,
   // overlapping ones too): the matches that go on to the second stage end where one refinement
