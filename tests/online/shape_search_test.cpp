@@ -476,12 +476,24 @@ TEST(MatchRefinement, RivalsAreRefinedOnlyWhenTheKeptOneEndsUnsure) {
   const RefinedMatch lost = RefinedFrom(models, pyramid[0], k, moved(80));
   const RefinedMatch near = RefinedFrom(models, pyramid[0], k, moved(3));
   ASSERT_LT(lost.pose.score, 0.3);
-  // The kept one lost: its rival wins, at the truth.
-  std::vector<RefinedMatch> rivals = {lost, near};
-  EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, true), 1u);
+  // The kept one lost: its rival wins, at the truth; the same poses on one thread and on two.
+  std::vector<RefinedMatch> rivals = {lost, near, lost};
+  {
+    tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+    EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, true), 1u);
+  }
   EXPECT_GE(rivals[1].pose.score, kSureScore);
   EXPECT_LT(AngleDeg(rivals[1].pose.camera_from_object, truth), 1.0);
   EXPECT_LT(Reprojection(rivals[1].points, k, rivals[1].pose.camera_from_object, truth), 0.5);
+  std::vector<RefinedMatch> on_two = {lost, near, lost};
+  {
+    tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
+    EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &on_two, true), 1u);
+  }
+  for (std::size_t i = 0; i < rivals.size(); ++i) {
+    EXPECT_TRUE(rivals[i].pose.camera_from_object.matrix() == on_two[i].pose.camera_from_object.matrix()) << "rival " << i;
+    EXPECT_EQ(rivals[i].pose.score, on_two[i].pose.score) << "rival " << i;
+  }
   // The kept one sure: it stays, and its rival is not refined.
   rivals = {near, lost};
   EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, true), 0u);
