@@ -283,19 +283,33 @@ RefineOptions PolishOptions() {
   return polish;
 }
 
-void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns) {
+namespace {
+
+// RefineKeptMatch up to the polish.
+void RefineKeptMatchUnpolished(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
+                               bool up_turns) {
   if (r->on_subset) {
     r->pose = RefinePose(r->points, level, k, r->pose.camera_from_object);
     r->on_subset = false;
   }
   RefineFromNearestViews(models, model, level, k, r);
   if (up_turns) RefineTurns(models, model, level, k, r, KeptMatchTurns());
-  // The pose reported: polished from where it stands, with interpolated edges and Tukey's c
-  // narrowing to kPolishTukeyPx, all iterations (not stopped at the convergence test, whose
-  // jitter of a few hundredths of a pixel is worth a few hundredths of a degree).
+}
+
+// The pose reported: polished from where it stands, with interpolated edges and Tukey's c
+// narrowing to kPolishTukeyPx, all iterations (not stopped at the convergence test, whose jitter
+// of a few hundredths of a pixel is worth a few hundredths of a degree); the score as it was.
+void Polish(const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r) {
   const double score = r->pose.score;
   r->pose = RefinePose(r->points, level, k, r->pose.camera_from_object, PolishOptions());
   r->pose.score = score;
+}
+
+}  // namespace
+
+void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns) {
+  RefineKeptMatchUnpolished(models, model, level, k, r, up_turns);
+  Polish(level, k, r);
 }
 
 std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap) {
@@ -315,15 +329,18 @@ std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std
 
 std::size_t RefineKeptRivals(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, std::vector<RefinedMatch>* rivals,
                              bool up_turns) {
+  // Only the winner is polished (the scores compared are the ones before the polish).
   std::vector<RefinedMatch>& r = *rivals;
   if (r.empty()) return 0;
-  RefineKeptMatch(models, model, level, k, &r[0], up_turns);
-  if (r.size() == 1 || r[0].pose.score >= kSureScore) return 0;
-  tbb::parallel_for(std::size_t(1), r.size(), [&](std::size_t i) { RefineKeptMatch(models, model, level, k, &r[i], up_turns); });
+  RefineKeptMatchUnpolished(models, model, level, k, &r[0], up_turns);
   std::size_t best = 0;
-  for (std::size_t i = 1; i < r.size(); ++i) {  // in order: the first of equal scores, whatever the thread count
-    if (r[i].pose.score > r[best].pose.score) best = i;
+  if (r.size() > 1 && r[0].pose.score < kSureScore) {
+    tbb::parallel_for(std::size_t(1), r.size(), [&](std::size_t i) { RefineKeptMatchUnpolished(models, model, level, k, &r[i], up_turns); });
+    for (std::size_t i = 1; i < r.size(); ++i) {  // in order: the first of equal scores, whatever the thread count
+      if (r[i].pose.score > r[best].pose.score) best = i;
+    }
   }
+  Polish(level, k, &r[best]);
   return best;
 }
 

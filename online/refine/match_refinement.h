@@ -139,8 +139,9 @@ constexpr double kRivalMargin = 0.15;
 constexpr double kSureScore = 0.7;
 std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap);
 // RefineKeptMatch for rivals[0] (the kept detection), and when it ends under kSureScore for the
-// others too; the index of the one with the best final score (the first of equal ones). Rivals
-// not needed are left as they were.
+// others too; the index of the one with the best final score (the first of equal ones), which
+// alone is polished (the others are left before their polish). Rivals not needed are left as
+// they were.
 std::size_t RefineKeptRivals(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, std::vector<RefinedMatch>* rivals,
                              bool up_turns);
 
