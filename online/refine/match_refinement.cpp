@@ -226,12 +226,20 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   RefinedMatch& best_turn = turns[best];
   best_turn.pose = RefinePose(best_turn.points, level, k, best_turn.pose.camera_from_object, options);
   RefineFromNearestViews(models, model, level, k, &best_turn, options);
-  if (!(best_turn.pose.score > r->pose.score)) return false;
+  if (!TurnReplaces(best_turn, *r)) return false;
   *r = std::move(best_turn);
   return true;
 }
 
 }  // namespace
+
+bool TurnReplaces(const RefinedMatch& turned, const RefinedMatch& current) {
+  const double apart = Eigen::AngleAxisd(turned.pose.camera_from_object.linear() * current.pose.camera_from_object.linear().transpose()).angle();
+  if (apart > kTieApartRad && std::abs(turned.pose.score - current.pose.score) <= kTieScore) {
+    return turned.pose.score * double(turned.points.size()) > current.pose.score * double(current.points.size());
+  }
+  return turned.pose.score > current.pose.score;
+}
 
 Eigen::Isometry3d TurnedPose(const Eigen::Isometry3d& pose, const Eigen::Vector3d& centre, const ObjectTurn& turn) {
   Eigen::Isometry3d turned = pose;

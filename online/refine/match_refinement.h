@@ -4,6 +4,7 @@
 // RefineMatch); then, for the detections kept, when the refined pose looks at the object from
 // nearer another view of the pack, that view's edge points (the contours seen from there) are
 // refined once more from it (RefineFromNearestViews).
+#include <cmath>
 #include <vector>
 
 #include "online/refine/pose_refinement.h"
@@ -74,8 +75,23 @@ struct ObjectTurn {
 // model's views look at).
 Eigen::Isometry3d TurnedPose(const Eigen::Isometry3d& pose, const Eigen::Vector3d& centre, const ObjectTurn& turn);
 
+// Whether a refined turn replaces the pose it was turned from. The score is a mean over the points
+// a view shows, so it does not count against a pose what its view leaves out: a mug turned with
+// its handle behind the body shows fewer edges and can outscore the true pose, whose handle edges
+// are partly hidden or blurred, by a few hundredths. So of two poses more than kTieApartRad apart
+// whose scores are within kTieScore, the one whose points agree with more of the image (score x
+// points: the sum of agreements) wins; otherwise, and for poses nearer than that (the same pose
+// seen from a neighbouring view), the higher score. On the 90-frame hidden sets of the recall bench
+// the generated mug went 0.79 -> 0.83 (false positives per 100 frames 17.8 -> 12.2), the YCB mug,
+// teapot and pitcher unchanged, as were the 30-frame sets (unoccluded and hidden); kTieScore 0.03 to
+// 0.06 gave the same. Used as the rivals' choice too (RefineKeptRivals), it lost a teapot and a
+// pitcher frame for one YCB frame: not there.
+constexpr double kTieScore = 0.04;
+constexpr double kTieApartRad = 5 * M_PI / 180;
+bool TurnReplaces(const RefinedMatch& turned, const RefinedMatch& current);
+
 // The pose turned by each of `turns`, each refined from the view nearest to it; the best-scoring
-// one replaces `r` if it scores higher; then again from there, up to `max_rounds` rounds while a
+// one replaces `r` if TurnReplaces says so; then again from there, up to `max_rounds` rounds while a
 // turn wins (an object whose body repeats every few tens of degrees, a faceted pitcher, can sit a
 // turn or two off). From the second round on, no turn races the turns and must lose, and the
 // rounds together move the object at most two reaches (24 px) across the image. Table-top objects

@@ -457,6 +457,29 @@ TEST(MatchRefinement, KeptRivalsAreTheMatchesAtItsPlaceWithinTheMargin) {
   EXPECT_EQ(KeptRivals(matches, scores, 4, 0.5), std::vector<std::size_t>{4});
 }
 
+TEST(MatchRefinement, OfTwoPosesApartThatScoreAlikeTheOneAgreeingWithMoreOfTheImageWins) {
+  auto pose = [](double turn_deg, double score, std::size_t points) {
+    RefinedMatch r;
+    r.pose.camera_from_object = Eigen::Isometry3d(Eigen::AngleAxisd(turn_deg * M_PI / 180, Eigen::Vector3d::UnitY()));
+    r.pose.score = score;
+    r.points.resize(points);
+    return r;
+  };
+  const RefinedMatch current = pose(0, 0.75, 200);  // a mug's handle turned out of sight: fewer points
+  // Turned far, a little under the current score but with many more points agreeing: it wins.
+  EXPECT_TRUE(TurnReplaces(pose(40, 0.73, 300), current));
+  // Far and a little over, but with fewer points agreeing in all: it loses.
+  EXPECT_FALSE(TurnReplaces(pose(40, 0.76, 150), current));
+  // Beyond kTieScore the score decides.
+  EXPECT_FALSE(TurnReplaces(pose(40, 0.75 - kTieScore - 0.01, 1000), current));
+  EXPECT_TRUE(TurnReplaces(pose(40, 0.75 + kTieScore + 0.01, 100), current));
+  // Nearer than kTieApartRad (the same pose seen from a neighbouring view) the score decides too.
+  const double near_deg = 0.5 * kTieApartRad * 180 / M_PI;
+  EXPECT_FALSE(TurnReplaces(pose(near_deg, 0.73, 300), current));
+  EXPECT_TRUE(TurnReplaces(pose(near_deg, 0.76, 150), current));
+  EXPECT_FALSE(TurnReplaces(pose(near_deg, 0.75, 200), current)) << "a tie does not replace";
+}
+
 TEST(MatchRefinement, RivalsAreRefinedOnlyWhenTheKeptOneEndsUnsure) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
