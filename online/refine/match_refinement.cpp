@@ -19,22 +19,10 @@ std::vector<EdgePoint> MatchEdgePoints(const SearchModels& models, const Match& 
 }
 
 int NearestView(const SearchModels& models, int model, const Eigen::Isometry3d& camera_from_object, double* roll_rad) {
-  const auto& views = models.models[std::size_t(model)].levels.front().views;
+  const auto& m = models.models[std::size_t(model)];
+  const auto& views = m.levels.front().views;
   const Eigen::Vector3d eye = camera_from_object.inverse().translation();
-  const Eigen::Vector3f dir = eye.normalized().cast<float>();
-  const float log_distance = float(std::log(std::max(eye.norm(), 1e-9)));
-  // The angle as the chord 2 sin(angle / 2) (monotone in it, and equal to it for near views),
-  // so that no view costs a trigonometric call.
-  int best = 0;
-  float best_cost = 1e30f;
-  for (std::size_t v = 0; v < views.size(); ++v) {
-    const float chord = std::sqrt(std::max(0.f, 2.f - 2.f * dir.dot(views[v].direction)));
-    const float cost = chord + 0.2f * std::abs(views[v].log_eye_distance - log_distance);
-    if (cost < best_cost) {
-      best_cost = cost;
-      best = int(v);
-    }
-  }
+  const int best = std::max(0, m.finest_views.Nearest(eye.normalized().cast<float>(), float(std::log(std::max(eye.norm(), 1e-9)))));
   // The pose's camera turned against the view's: its turn about the optical axis is the roll.
   const Eigen::Matrix3d turn = camera_from_object.linear() * views[std::size_t(best)].camera_from_object.linear().transpose();
   *roll_rad = std::atan2(turn(1, 0), turn(0, 0));

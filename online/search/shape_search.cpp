@@ -85,6 +85,15 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
       l.median_radius_px = r[r.size() / 2];
       for (const auto& v : l.views) l.features += v.features.size();
     }
+    if (!m.levels.empty()) {
+      std::vector<Eigen::Vector3f> directions;
+      std::vector<float> log_distances;
+      for (const auto& v : m.levels.front().views) {
+        directions.push_back(v.direction);
+        log_distances.push_back(v.log_eye_distance);
+      }
+      m.finest_views = ViewIndex(std::move(directions), std::move(log_distances));
+    }
     // Children: the finer level's views that name a view as their parent.
     for (std::size_t li = 0; li + 1 < m.levels.size(); ++li) {
       const auto& parents = pm.levels[li].parent;

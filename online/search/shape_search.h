@@ -24,6 +24,7 @@
 #include "common/camera.h"
 #include "formats/view_pack.h"
 #include "online/search/gradient_pyramid.h"
+#include "online/search/view_index.h"
 
 namespace protofind {
 
@@ -97,6 +98,7 @@ class SearchModels {
   struct Model {
     std::string name, label;
     std::vector<Level> levels;  // finest first
+    ViewIndex finest_views;     // of levels.front()'s views' directions and distances (NearestView)
   };
   std::vector<Model> models;
   CameraIntrinsics camera;
