@@ -43,13 +43,16 @@ class EdgeImage {
     return *px >= 0 && *py >= 0 && *px < w_ && *py < h_ && g_.bins.ptr<uchar>(*py)[*px] != 0;
   }
   // Gradient magnitude at the pixel nearest (x, y) when its direction is within `min_cos` of
-  // `normal` (polarity ignored), else 0.
-  double Strength(double x, double y, const Eigen::Vector2d& normal, double min_cos) const {
+  // `normal` (polarity ignored), else 0; `*any` gets the magnitude whatever the direction (0 where
+  // the pixel has none).
+  double Strength(double x, double y, const Eigen::Vector2d& normal, double min_cos, double* any) const {
     int px, py;
+    *any = 0;
     if (!Pixel(x, y, &px, &py)) return 0;
+    *any = g_.magnitude.ptr<float>(py)[px];
     const float* d = g_.direction.ptr<float>(py) + 2 * px;
     if (std::abs(d[0] * normal.x() + d[1] * normal.y()) < min_cos) return 0;
-    return g_.magnitude.ptr<float>(py)[px];
+    return *any;
   }
   // Gradient magnitude at (x, y), bilinear between the four pixels around it; 0 off the image.
   double Magnitude(double x, double y) const {
@@ -151,11 +154,12 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
         // The nearest compatible edge along the normal (a local maximum of the gradient
         // magnitude), then sub-pixel: the strongest edge in range may be another one. Each
         // strength along the normal is read once, when first needed (-1: not yet).
-        double profile[2 * kMaxReach + 3];
+        double profile[2 * kMaxReach + 3], magnitudes[2 * kMaxReach + 3];
         std::fill(profile, profile + 2 * r + 3, -1.0);
         double* at = profile + r + 1;  // at[t] for t in [-r-1, r+1]
+        double* magnitude = magnitudes + r + 1;  // the same pixels' magnitudes, whatever their direction
         auto strength = [&](int t) {
-          if (at[t] < 0) at[t] = image.Strength(u.x() + t * n.x(), u.y() + t * n.y(), n, o.min_cos);
+          if (at[t] < 0) at[t] = image.Strength(u.x() + t * n.x(), u.y() + t * n.y(), n, o.min_cos, &magnitude[t]);
           return at[t];
         };
         double best = 0;
@@ -175,9 +179,9 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
           sm = image.Magnitude(u.x() + (best_t - 1) * n.x(), u.y() + (best_t - 1) * n.y());
           s0 = image.Magnitude(u.x() + best_t * n.x(), u.y() + best_t * n.y());
           sp = image.Magnitude(u.x() + (best_t + 1) * n.x(), u.y() + (best_t + 1) * n.y());
-        } else {
-          sm = image.Strength(u.x() + (best_t - 1) * n.x(), u.y() + (best_t - 1) * n.y(), n, 0);
-          sp = image.Strength(u.x() + (best_t + 1) * n.x(), u.y() + (best_t + 1) * n.y(), n, 0);
+        } else {  // the neighbours' magnitudes, read with theirs when the search compared them
+          sm = magnitude[best_t - 1];
+          sp = magnitude[best_t + 1];
         }
         double offset = 0;
         const double denom = sm - 2 * s0 + sp;
@@ -191,7 +195,10 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
         const Eigen::Vector3d a = du.transpose() * n;
         Eigen::Matrix<double, 6, 1> jr;
         jr << c.cross(a), a;
-        acc.h.selfadjointView<Eigen::Upper>().rankUpdate(jr, w);
+        for (int col = 0; col < 6; ++col) {  // the upper half, column by column (as Eigen's rankUpdate, inline)
+          const double wc = w * jr[col];
+          for (int row = 0; row <= col; ++row) acc.h(row, col) += wc * jr[row];
+        }
         acc.b += (w * e) * jr;
         acc.sum_w += w;
         acc.sum_we2 += w * e * e;
