@@ -32,15 +32,24 @@ bool ProjectEdge(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const
   return true;
 }
 
-// The full-resolution level as the refinement reads it: raw rows, bounds checked once.
+// The full-resolution level as the refinement reads it: raw pointers and row strides, taken
+// once (not through the cv::Mat headers at every read).
 class EdgeImage {
  public:
-  explicit EdgeImage(const GradientLevel& g) : g_(g), w_(g.magnitude.cols), h_(g.magnitude.rows) {}
+  explicit EdgeImage(const GradientLevel& g)
+      : bins_(g.bins.ptr<uchar>(0)),
+        magnitude_(g.magnitude.ptr<float>(0)),
+        direction_(g.direction.ptr<float>(0)),
+        bins_row_(g.bins.step1()),
+        magnitude_row_(g.magnitude.step1()),
+        direction_row_(g.direction.step1()),
+        w_(g.magnitude.cols),
+        h_(g.magnitude.rows) {}
   // Whether the pixel nearest (x, y), (*px, *py), is inside and has a direction.
   bool Pixel(double x, double y, int* px, int* py) const {
     *px = cvRound(x);
     *py = cvRound(y);
-    return *px >= 0 && *py >= 0 && *px < w_ && *py < h_ && g_.bins.ptr<uchar>(*py)[*px] != 0;
+    return unsigned(*px) < unsigned(w_) && unsigned(*py) < unsigned(h_) && bins_[std::size_t(*py) * bins_row_ + std::size_t(*px)] != 0;
   }
   // Gradient magnitude at the pixel nearest (x, y) when its direction is within `min_cos` of
   // `normal` (polarity ignored), else 0; `*any` gets the magnitude whatever the direction (0 where
@@ -49,8 +58,8 @@ class EdgeImage {
     int px, py;
     *any = 0;
     if (!Pixel(x, y, &px, &py)) return 0;
-    *any = g_.magnitude.ptr<float>(py)[px];
-    const float* d = g_.direction.ptr<float>(py) + 2 * px;
+    *any = magnitude_[std::size_t(py) * magnitude_row_ + std::size_t(px)];
+    const float* d = Direction(px, py);
     if (std::abs(d[0] * normal.x() + d[1] * normal.y()) < min_cos) return 0;
     return *any;
   }
@@ -59,20 +68,24 @@ class EdgeImage {
     const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
     if (x0 < 0 || y0 < 0 || x0 + 1 >= w_ || y0 + 1 >= h_) return 0;
     const double fx = x - x0, fy = y - y0;
-    const float* r0 = g_.magnitude.ptr<float>(y0) + x0;
-    const float* r1 = g_.magnitude.ptr<float>(y0 + 1) + x0;
+    const float* r0 = magnitude_ + std::size_t(y0) * magnitude_row_ + std::size_t(x0);
+    const float* r1 = r0 + magnitude_row_;
     return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
   }
   // |cos| between the gradient at the pixel nearest (x, y) and `normal`; 0 where there is none.
   double Agreement(double x, double y, const Eigen::Vector2d& normal) const {
     int px, py;
     if (!Pixel(x, y, &px, &py)) return 0;
-    const float* d = g_.direction.ptr<float>(py) + 2 * px;
+    const float* d = Direction(px, py);
     return std::abs(d[0] * normal.x() + d[1] * normal.y());
   }
 
  private:
-  const GradientLevel& g_;
+  const float* Direction(int px, int py) const { return direction_ + std::size_t(py) * direction_row_ + 2 * std::size_t(px); }
+  const uchar* bins_;
+  const float* magnitude_;
+  const float* direction_;
+  std::size_t bins_row_, magnitude_row_, direction_row_;  // elements per row
   int w_, h_;
 };
 
