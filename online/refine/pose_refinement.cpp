@@ -18,7 +18,7 @@ struct Prepared {
 
 // Where an edge point falls under `pose`, its edge normal there and the projection's Jacobian
 // `du` (d pixel / d camera point); false behind the camera or when the edge is seen end-on.
-bool ProjectEdge(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const Prepared& p, Eigen::Vector3d* c, Eigen::Vector2d* u,
+inline __attribute__((always_inline)) bool ProjectEdge(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const Prepared& p, Eigen::Vector3d* c, Eigen::Vector2d* u,
                  Eigen::Vector2d* n, Eigen::Matrix<double, 2, 3>* du) {
   *c = pose * p.point;
   const double z = c->z();
