@@ -204,11 +204,8 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
     t.pose = RefinePose(EvenSubset(t.points, kTurnRefinePoints), level, k, t.pose.camera_from_object, options);
   });
   std::size_t best = 0;
-  for (std::size_t i = 1; i < turns.size(); ++i) {  // in order: the first of equal ones, whatever the thread count
-    // Those out of the race score -1. The refined ones are compared as the pose is with the best
-    // (their scores on a subset stand for the scores on all their points).
-    const bool both_refined = turns[i].pose.score > 0 && turns[best].pose.score > 0;
-    if (both_refined ? TurnReplaces(turns[i], turns[best]) : turns[i].pose.score > turns[best].pose.score) best = i;
+  for (std::size_t i = 1; i < turns.size(); ++i) {  // in order: the first of equal scores, whatever the thread count
+    if (turns[i].pose.score > turns[best].pose.score) best = i;
   }
   if (turns.empty() || turns[best].pose.score <= 0 || object_turns[best].none()) return false;  // nothing, or no turn (the control) won
   // A best turn that scores well under the pose as it is (on its subset: within a few hundredths

@@ -75,8 +75,7 @@ struct ObjectTurn {
 // model's views look at).
 Eigen::Isometry3d TurnedPose(const Eigen::Isometry3d& pose, const Eigen::Vector3d& centre, const ObjectTurn& turn);
 
-// Whether a refined turn replaces the pose it was turned from (or a turn of the same round found
-// before it: its points counted in full, its score on the subset it was refined on). The score is a mean over the points
+// Whether a refined turn replaces the pose it was turned from. The score is a mean over the points
 // a view shows, so it does not count against a pose what its view leaves out: a mug turned with
 // its handle behind the body shows fewer edges and can outscore the true pose, whose handle edges
 // are partly hidden or blurred, by a few hundredths. So of two poses more than kTieApartRad apart
@@ -85,11 +84,11 @@ Eigen::Isometry3d TurnedPose(const Eigen::Isometry3d& pose, const Eigen::Vector3
 // seen from a neighbouring view), the higher score. On the 90-frame hidden sets of the recall bench
 // the generated mug went 0.79 -> 0.83 (false positives per 100 frames 17.8 -> 12.2), the YCB mug,
 // teapot and pitcher unchanged, as were the 30-frame sets (unoccluded and hidden); kTieScore 0.03 to
-// 0.06 gave the same. As the choice among a round's turns too: 90-frame recall the same (YCB mug
-// false positives 10.0 -> 7.8); 30-frame sets 7.23 -> 7.30 (unoccluded pitcher 0.93 -> 0.97 with
-// no false positive, hidden YCB mug 0.63 -> 0.70, hidden generated mug 0.90 -> 0.87). Used as the
-// rivals' choice too (RefineKeptRivals), it lost a teapot and a pitcher frame for one YCB frame:
-// not there.
+// 0.06 gave the same. As the choice among a round's turns too (their subset's score times all
+// their points), 90-frame recall was the same (YCB mug false positives 10.0 -> 7.8) and the
+// 30-frame sets 7.23 -> 7.30, but the demo's first frame put a place of clutter before the mug
+// (belief 0.661 against 0.650; 0.593 against 0.661 without): not there. Used as the rivals' choice
+// (RefineKeptRivals), it lost a teapot and a pitcher frame for one YCB frame: not there either.
 constexpr double kTieScore = 0.04;
 constexpr double kTieApartRad = 5 * M_PI / 180;
 bool TurnReplaces(const RefinedMatch& turned, const RefinedMatch& current);
