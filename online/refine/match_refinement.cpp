@@ -96,24 +96,39 @@ namespace {
 Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const GradientLevel& level, const CameraIntrinsics& k,
                                 const Eigen::Isometry3d& pose, int reach_px, double* best_fit) {
   struct Projected {
-    int x, y;  // the pixel nearest to the projection
+    int x, y;          // the pixel nearest to the projection
+    std::ptrdiff_t at;  // its direction's index in the level's direction image
     float nx, ny;
   };
   std::vector<Projected> pts;
   pts.reserve(points.size());
+  const std::size_t row = level.direction.step1();
+  int x_lo = 1 << 30, x_hi = -(1 << 30), y_lo = 1 << 30, y_hi = -(1 << 30);
   for (const auto& p : points) {
     const Eigen::Vector3d c = pose * p.point_m;
     if (c.z() <= 1e-6) continue;
     const Eigen::Vector2d u = k.Project(c);
-    pts.push_back({int(std::lround(float(u.x()))), int(std::lround(float(u.y()))), float(std::cos(p.normal_rad)), float(std::sin(p.normal_rad))});
+    const int x = int(std::lround(float(u.x()))), y = int(std::lround(float(u.y())));
+    pts.push_back({x, y, std::ptrdiff_t(y) * std::ptrdiff_t(row) + 2 * std::ptrdiff_t(x), float(std::cos(p.normal_rad)), float(std::sin(p.normal_rad))});
+    x_lo = std::min(x_lo, pts.back().x);
+    x_hi = std::max(x_hi, pts.back().x);
+    y_lo = std::min(y_lo, pts.back().y);
+    y_hi = std::max(y_hi, pts.back().y);
   }
   *best_fit = 0;
   if (pts.empty()) return pose;
   const int w = level.direction.cols, h = level.direction.rows;
   const float* dir = level.direction.ptr<float>(0);
-  const std::size_t row = level.direction.step1();
   auto fit = [&](int dx, int dy) {
     double sum = 0;
+    if (x_lo + dx >= 0 && y_lo + dy >= 0 && x_hi + dx < w && y_hi + dy < h) {  // all inside: no test per point
+      const std::ptrdiff_t shift = std::ptrdiff_t(dy) * std::ptrdiff_t(row) + 2 * std::ptrdiff_t(dx);
+      for (const auto& p : pts) {
+        const float* g = dir + (p.at + shift);
+        sum += std::abs(p.nx * g[0] + p.ny * g[1]);
+      }
+      return sum;
+    }
     for (const auto& p : pts) {
       const int x = p.x + dx, y = p.y + dy;
       if (x < 0 || y < 0 || x >= w || y >= h) continue;
