@@ -8,9 +8,17 @@
 namespace protofind {
 
 std::vector<EdgePoint> ViewEdgePoints(const SearchModels::View& view, double roll_rad) {
+  return ViewEdgePoints(view.features, roll_rad, view.features.size());
+}
+
+std::vector<EdgePoint> ViewEdgePoints(const std::vector<SearchModels::Feature>& features, double roll_rad, std::size_t count) {
+  const std::size_t n = features.size(), keep = std::min(n, count);
   std::vector<EdgePoint> points;
-  points.reserve(view.features.size());
-  for (const auto& f : view.features) points.push_back({f.point_m.cast<double>(), double(f.angle) + roll_rad});
+  points.reserve(keep);
+  for (std::size_t i = 0; i < keep; ++i) {  // the features EvenSubset would keep
+    const auto& f = features[i * n / keep];
+    points.push_back({f.point_m.cast<double>(), double(f.angle) + roll_rad});
+  }
   return points;
 }
 
@@ -193,14 +201,16 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   // number of iterations (a start some pixels off needs them before its score tells; refining
   // all twelve of the turns to 48 degrees cost twice as much for one frame in 240 of the recall
   // bench). The best of those is refined on all its points, then compared with the pose as it is.
+  // Each turn's subsets of edge points are taken from its view's features directly; only the
+  // best turn's points are all made (below).
   std::vector<RefinedMatch> turns(object_turns.size());
+  std::vector<double> rolls(object_turns.size());
+  auto subset = [&](std::size_t i, std::size_t count) { return ViewEdgePoints(views[std::size_t(turns[i].view)].features, rolls[i], count); };
   tbb::parallel_for(std::size_t(0), object_turns.size(), [&](std::size_t i) {
     const Eigen::Isometry3d turned = TurnedPose(r->pose.camera_from_object, centre, object_turns[i]);
     RefinedMatch& t = turns[i];
-    double roll = 0;
-    t.view = NearestView(models, model, turned, &roll);
-    t.points = ViewEdgePoints(views[std::size_t(t.view)], roll);
-    t.pose.camera_from_object = PlaceSideways(EvenSubset(t.points, kTurnFitPoints), level, k, turned, kTurnReachPx, &t.pose.score);
+    t.view = NearestView(models, model, turned, &rolls[i]);
+    t.pose.camera_from_object = PlaceSideways(subset(i, kTurnFitPoints), level, k, turned, kTurnReachPx, &t.pose.score);
   });
   // The turns ranked by that fit; the best kTurnsRefined of them (and the control) refined.
   std::vector<std::size_t> order(turns.size());
@@ -216,7 +226,7 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   }
   tbb::parallel_for(std::size_t(0), refined.size(), [&](std::size_t j) {
     RefinedMatch& t = turns[refined[j]];
-    t.pose = RefinePose(EvenSubset(t.points, kTurnRefinePoints), level, k, t.pose.camera_from_object, options);
+    t.pose = RefinePose(subset(refined[j], kTurnRefinePoints), level, k, t.pose.camera_from_object, options);
   });
   std::size_t best = 0;
   for (std::size_t i = 1; i < turns.size(); ++i) {  // in order: the first of equal scores, whatever the thread count
@@ -227,6 +237,7 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   // of the score on all points) would lose: not refined further.
   if (turns[best].pose.score + kTurnShortfall < r->pose.score) return false;
   RefinedMatch& best_turn = turns[best];
+  best_turn.points = ViewEdgePoints(views[std::size_t(best_turn.view)], rolls[best]);
   best_turn.pose = RefinePose(best_turn.points, level, k, best_turn.pose.camera_from_object, options);
   RefineFromNearestViews(models, model, level, k, &best_turn, options);
   if (!TurnReplaces(best_turn, *r)) return false;

@@ -14,6 +14,8 @@ namespace protofind {
 
 // A view's 3D edge points with their normals' image directions rotated in-plane by `roll_rad`.
 std::vector<EdgePoint> ViewEdgePoints(const SearchModels::View& view, double roll_rad);
+// Those of an even subset of at most `count` of `features` (EvenSubset's), without making the rest.
+std::vector<EdgePoint> ViewEdgePoints(const std::vector<SearchModels::Feature>& features, double roll_rad, std::size_t count);
 
 // The matched view's edge points at the match.
 std::vector<EdgePoint> MatchEdgePoints(const SearchModels& models, const Match& m);
