@@ -711,11 +711,19 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     const int fine = top.level > 0 ? top.level - 1 : -1;
     const CameraIntrinsics k_fine = models.camera.AtLevel(std::max(0, fine));
     std::vector<Candidate> kept = select(all, kPool * o.per_place, kPool * o.candidates, o.more_places);
+    // The samples' views placed once per view and rotation (a view has several samples).
+    std::vector<std::pair<int, double>> placings;
+    for (const auto& c : kept) placings.emplace_back(c.view, c.r);
+    std::sort(placings.begin(), placings.end());
+    placings.erase(std::unique(placings.begin(), placings.end()), placings.end());
+    std::vector<std::vector<Placed>> placements(placings.size());
+    tbb::parallel_for(std::size_t(0), placings.size(),
+                      [&](std::size_t i) { PlaceOnTop(top.views[std::size_t(placings[i].first)], placings[i].second, &placements[i]); });
     tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) {
       Candidate& c = kept[i];
       const auto& view = top.views[std::size_t(c.view)];
-      std::vector<Placed> placed;
-      PlaceOnTop(view, c.r, &placed);
+      const auto placing = std::lower_bound(placings.begin(), placings.end(), std::pair<int, double>(c.view, c.r));
+      const std::vector<Placed>& placed = placements[std::size_t(placing - placings.begin())];
       const int x0 = int(c.x), y0 = int(c.y);
       std::vector<std::size_t> offsets(placed.size());
       for (std::size_t f = 0; f < placed.size(); ++f) offsets[f] = maps.Offset(placed[f].orientation, x0 + placed[f].dx, y0 + placed[f].dy);
