@@ -380,7 +380,12 @@ struct Candidate {
 
 // Candidates closer than a quarter of their view's radius (at least 1 px) are at one place.
 double PlaceRadius(float view_radius_px) { return 0.25 * std::max(4.0f, view_radius_px); }
-bool SamePlace(const Candidate& a, const Candidate& b, float view_radius_px) { return std::hypot(a.x - b.x, a.y - b.y) < PlaceRadius(view_radius_px); }
+// (Squared: the selection compares each candidate with the kept ones around it, thousands of
+// times a frame.)
+bool SamePlace(const Candidate& a, const Candidate& b, float view_radius_px) {
+  const double dx = a.x - b.x, dy = a.y - b.y, r = PlaceRadius(view_radius_px);
+  return dx * dx + dy * dy < r * r;
+}
 
 // Whether a view lies inside the search-time narrowing of distance and viewing direction.
 bool ViewAllowed(const SearchModels::View& view, const SearchOptions::PoseNarrowing& o) {
