@@ -352,19 +352,15 @@ int Run(const Options& o) {
         // from the views nearest to their poses, turned, polished; the best final score wins.
         const std::vector<std::size_t> chosen = StrongestPerModelIndices(refined, options.max_overlap, options.num_matches);
         std::vector<Match> ranked_matches;
-        std::vector<double> ranking_scores;
-        for (const auto& fd : refined) {
-          ranked_matches.push_back(fd.m);
-          ranking_scores.push_back(fd.rm.pose.score);
-        }
+        for (const auto& fd : refined) ranked_matches.push_back(fd.m);
+        auto ranked = [&](std::size_t i) -> const RefinedMatch& { return refined[i].rm; };
         out.resize(chosen.size());
         tbb::parallel_for(std::size_t(0), chosen.size(), [&](std::size_t c) {
-          const std::vector<std::size_t> rivals = KeptRivals(ranked_matches, ranking_scores, chosen[c], options.max_overlap);
-          std::vector<RefinedMatch> rms;
-          for (std::size_t i : rivals) rms.push_back(refined[i].rm);
-          const std::size_t best = RefineKeptRivals(*packs[pi], refined[chosen[c]].m.model, pyramid[0], packs[pi]->camera, &rms, o.up_turns);
-          out[c] = refined[rivals[best]];
-          out[c].rm = std::move(rms[best]);
+          RefinedMatch rm;
+          const std::size_t winner =
+              RefineKeptWithRivals(*packs[pi], ranked_matches, ranked, chosen[c], options.max_overlap, pyramid[0], packs[pi]->camera, o.up_turns, &rm);
+          out[c] = refined[winner];
+          out[c].rm = std::move(rm);
         });
         // Boxes of the edge points at the refined poses; two matches of one model that converged
         // onto one object (their search boxes overlapped too little for the overlap test) keep

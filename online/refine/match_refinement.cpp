@@ -7,19 +7,21 @@
 
 namespace protofind {
 
-std::vector<EdgePoint> ViewEdgePoints(const SearchModels::View& view, double roll_rad) {
-  return ViewEdgePoints(view.features, roll_rad, view.features.size());
+namespace {
+
+std::vector<EdgePoint> EdgePointsOf(const std::vector<SearchModels::Feature>& features, double roll_rad) {
+  std::vector<EdgePoint> points;
+  points.reserve(features.size());
+  for (const auto& f : features) points.push_back({f.point_m.cast<double>(), double(f.angle) + roll_rad});
+  return points;
 }
 
+}  // namespace
+
+std::vector<EdgePoint> ViewEdgePoints(const SearchModels::View& view, double roll_rad) { return EdgePointsOf(view.features, roll_rad); }
+
 std::vector<EdgePoint> ViewEdgePoints(const std::vector<SearchModels::Feature>& features, double roll_rad, std::size_t count) {
-  const std::size_t n = features.size(), keep = std::min(n, count);
-  std::vector<EdgePoint> points;
-  points.reserve(keep);
-  for (std::size_t i = 0; i < keep; ++i) {  // the features EvenSubset would keep
-    const auto& f = features[i * n / keep];
-    points.push_back({f.point_m.cast<double>(), double(f.angle) + roll_rad});
-  }
-  return points;
+  return count < features.size() ? EdgePointsOf(EvenSubset(features, count), roll_rad) : EdgePointsOf(features, roll_rad);
 }
 
 std::vector<EdgePoint> MatchEdgePoints(const SearchModels& models, const Match& m) {
@@ -364,6 +366,18 @@ std::size_t RefineKeptRivals(const SearchModels& models, int model, const Gradie
   }
   Polish(level, k, &r[best]);
   return best;
+}
+
+std::size_t RefineKeptWithRivals(const SearchModels& models, const std::vector<Match>& matches, const std::function<const RefinedMatch&(std::size_t)>& ranked,
+                                 std::size_t kept, double max_overlap, const GradientLevel& level, const CameraIntrinsics& k, bool up_turns, RefinedMatch* out) {
+  std::vector<double> ranking_scores;
+  for (std::size_t i = 0; i < matches.size(); ++i) ranking_scores.push_back(ranked(i).pose.score);
+  const std::vector<std::size_t> rivals = KeptRivals(matches, ranking_scores, kept, max_overlap);
+  std::vector<RefinedMatch> rms;
+  for (std::size_t i : rivals) rms.push_back(ranked(i));
+  const std::size_t best = RefineKeptRivals(models, matches[kept].model, level, k, &rms, up_turns);
+  *out = std::move(rms[best]);
+  return rivals[best];
 }
 
 SearchOptions SearchOptionsForRefinement(const SearchOptions& options) {

@@ -5,6 +5,7 @@
 // nearer another view of the pack, that view's edge points (the contours seen from there) are
 // refined once more from it (RefineFromNearestViews).
 #include <cmath>
+#include <functional>
 #include <vector>
 
 #include "online/refine/pose_refinement.h"
@@ -165,5 +166,10 @@ std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std
 // they were.
 std::size_t RefineKeptRivals(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, std::vector<RefinedMatch>* rivals,
                              bool up_turns);
+// Both, as match-online and bench_match run them: matches[kept] and its rivals among `matches`,
+// `ranked(i)` the ranking's refinement of matches[i] (its score the ranking score); the winner's
+// refinement in *out and its index into `matches` returned.
+std::size_t RefineKeptWithRivals(const SearchModels& models, const std::vector<Match>& matches, const std::function<const RefinedMatch&(std::size_t)>& ranked,
+                                 std::size_t kept, double max_overlap, const GradientLevel& level, const CameraIntrinsics& k, bool up_turns, RefinedMatch* out);
 
 }  // namespace protofind

@@ -149,19 +149,15 @@ int main(int argc, char** argv) {
         std::vector<RefinedMatch> all = RefineForRanking(models, matches, pyramid[0], k, o.max_overlap);
         stages->ranking += Seconds(t);
         std::size_t chosen = 0;
-        std::vector<double> scores;
         for (std::size_t i = 0; i < all.size(); ++i) {
-          scores.push_back(all[i].pose.score);
           if (all[i].pose.score > best) {
             best = all[i].pose.score;
             chosen = i;
           }
         }
         if (best >= 0) {
-          const std::vector<std::size_t> rivals = KeptRivals(matches, scores, chosen, o.max_overlap);
-          std::vector<RefinedMatch> rms;
-          for (std::size_t i : rivals) rms.push_back(std::move(all[i]));
-          const RefinedMatch& kept = rms[RefineKeptRivals(models, 0, pyramid[0], k, &rms, turns)];
+          RefinedMatch kept;
+          RefineKeptWithRivals(models, matches, [&](std::size_t i) -> const RefinedMatch& { return all[i]; }, chosen, o.max_overlap, pyramid[0], k, turns, &kept);
           best = kept.pose.score;
           at = k.Project(kept.pose.camera_from_object * centre);
         }
