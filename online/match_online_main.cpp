@@ -582,6 +582,10 @@ int main(int argc, char** argv) {
                              "besides, the best top-level candidate of up to this many further places (one each: a partly hidden object among "
                              "clutter)")
                   ->capture_default_str();
+              app.add_option("--place-views", o->search.place_views,
+                             "the strongest this many places tracked are also tried with every top-level view (a partly hidden object whose "
+                             "place the coarse scan gave the wrong views; 0: off)")
+                  ->capture_default_str();
               app.add_option("--min-top-radius", o->search.min_top_radius_px, "start on the coarsest stored level where views are at least this big (px)")
                   ->capture_default_str();
               app.add_option("--max-top-scan", o->search.max_top_scan, "...unless its full scan costs more feature additions than this")

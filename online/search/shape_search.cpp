@@ -23,6 +23,7 @@ void SearchOptions::Check() const {
   if (candidates < 1) throw UsageError("candidates: must be >= 1");
   if (per_place < 1) throw UsageError("per-place: must be >= 1");
   if (more_places < 0) throw UsageError("--more-places: must be >= 0");
+  if (place_views < 0) throw UsageError("--place-views: must be >= 0");
   for (const auto* n : {&narrow}) {
     if (n->distance_min_m > n->distance_max_m || n->distance_min_m < 0) throw UsageError("distance narrowing: min must be in [0, max]");
     if (n->max_view_angle_rad < 0) throw UsageError("view narrowing: the angle must be >= 0");
@@ -348,6 +349,7 @@ constexpr double kResponseScale = 25.0;
 constexpr int kPool = 4;  // top-level samples placed and scored exactly per candidate tracked
 constexpr double kTrackFloor = 0.7;  // x min_score: the exact sample score a candidate needs to be tracked
 constexpr std::size_t kGroup = 10;  // features whose responses (<= 25 each) an 8-bit sum holds
+constexpr std::size_t kPlaceViews = 4;  // views a place's search over all views adds at most (PlaceViews)
 
 // dst[i] += src[i] for i in [begin, end): the scan's inner loop, built for AVX2 too where the
 // processor has it (the sums are the same either way).
@@ -385,6 +387,31 @@ double PlaceRadius(float view_radius_px) { return 0.25 * std::max(4.0f, view_rad
 bool SamePlace(const Candidate& a, const Candidate& b, float view_radius_px) {
   const double dx = a.x - b.x, dy = a.y - b.y, r = PlaceRadius(view_radius_px);
   return dx * dx + dy * dy < r * r;
+}
+
+// At the place of `at` (top-level pixels, its rotation), every top-level view (those `allowed`,
+// when given) scored exactly as the samples are: its features scaled by 2 on the next finer level
+// `fine`, best of the four pixels the place covers there. Returns the kPlaceViews best that score
+// more than `bar` (at least `floor`), best first, placed at `at`. At a coarse top level a
+// partly hidden object is a few pixels across, and the samples the spread scores give its place
+// are often views far from its own (40-60 degrees off, at another distance) scoring 0.5-0.6
+// where its own view scores 0.7: every view at the place costs about what 60 positions of the
+// scan do.
+std::vector<Candidate> PlaceViews(const SearchModels::Level& top, const std::vector<char>* allowed, const GradientLevel& fine, const CameraIntrinsics& k_fine,
+                                  const Candidate& at, double bar, double floor, double greediness) {
+  std::vector<Candidate> out;
+  const double need = std::max(bar, floor);
+  for (std::size_t vi = 0; vi < top.views.size(); ++vi) {
+    const auto& view = top.views[vi];
+    if (view.features.empty() || (allowed && !(*allowed)[vi])) continue;
+    double best = -1;
+    for (int ey = 0; ey <= 1; ++ey)
+      for (int ex = 0; ex <= 1; ++ex) best = std::max(best, ScoreAt(view.columns, fine, k_fine, 2 * at.x + ex, 2 * at.y + ey, at.r, 2.0, need, greediness));
+    if (best > bar && best >= floor) out.push_back({best, int(vi), at.x, at.y, at.r});
+  }
+  std::stable_sort(out.begin(), out.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
+  if (out.size() > kPlaceViews) out.resize(kPlaceViews);
+  return out;
 }
 
 // Whether a view lies inside the search-time narrowing of distance and viewing direction.
@@ -766,6 +793,32 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       kept.erase(first_under, kept.end());
     }
     kept = select(kept, o.per_place, o.candidates, o.more_places);
+    // The strongest `place_views` places among them (each by its first candidate) tried with
+    // every view too; a view scoring above the place's best sample is tracked as well.
+    if (fine >= 0 && o.place_views > 0) {
+      std::vector<Candidate> places;
+      std::vector<double> bars;
+      for (const auto& c : kept) {
+        if (int(places.size()) >= o.place_views) break;
+        bool near = false;
+        for (const auto& p : places) near = near || SamePlace(c, p, top.views[std::size_t(p.view)].radius_px);
+        if (near) continue;
+        double bar = 0;
+        for (const auto& k : kept) bar = SamePlace(k, c, top.views[std::size_t(c.view)].radius_px) ? std::max(bar, k.score) : bar;
+        places.push_back(c);
+        bars.push_back(bar);
+      }
+      std::vector<std::vector<Candidate>> more(places.size());
+      tbb::parallel_for(std::size_t(0), places.size(), [&](std::size_t i) {
+        for (const auto& c : PlaceViews(top, narrow_views ? &allowed[std::size_t(top_index)] : nullptr, pyramid[std::size_t(fine)], k_fine, places[i], bars[i],
+                                        kTrackFloor * o.min_score, o.greediness)) {
+          bool tracked_already = false;
+          for (const auto& k : kept) tracked_already = tracked_already || (k.view == c.view && k.r == c.r && SamePlace(k, c, top.views[std::size_t(c.view)].radius_px));
+          if (!tracked_already) more[i].push_back(c);
+        }
+      });
+      for (const auto& added : more) kept.insert(kept.end(), added.begin(), added.end());
+    }
     std::vector<Candidate> tracked(kept.size());
     tbb::parallel_for(std::size_t(0), kept.size(), [&](std::size_t i) {
       tracked[i] = Track(m, models.camera, pyramid, kept[i], o, narrow_views ? &allowed : nullptr, top_index, roll_lo, roll_hi);

@@ -41,6 +41,7 @@ struct SearchOptions {
   double max_top_scan = 5e9;    // unless scanning that level (features x pixels, one roll step) costs more than this
   int per_place = 8;          // of them, at most this many near one place (views the top level cannot tell apart)
   int more_places = 16;       // and before the final choice, the best of this many further places, one each (a partly hidden object)
+  int place_views = 16;       // the strongest this many places of those tracked are also tried with every top-level view (PlaceViews)
   // Narrowing of the pose range at search time (see PoseNarrowing): `narrow` for every model,
   // or per model (index into SearchModels::models) where `per_model` has an active entry.
   struct PoseNarrowing {
