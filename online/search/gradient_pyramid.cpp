@@ -78,46 +78,65 @@ __attribute__((target_clones("avx2", "default"))) void GradientRow(const short* 
   }
 }
 
+// One row of the 3x3 Sobel of an 8-bit plane, as cv::Sobel(ksize 3, CV_16S) gives it for the
+// whole image (borders reflected without repeating the edge pixel): `up`, `mid` and `down` are
+// the rows above, at and below (reflected at the image's first and last row); `v` and `d` are
+// scratch. Exact in 16 bits.
+__attribute__((target_clones("avx2", "default"))) void SobelRow(const uchar* __restrict up, const uchar* __restrict mid, const uchar* __restrict down,
+                                                                int cols, short* __restrict v, short* __restrict d, short* __restrict dx,
+                                                                short* __restrict dy) {
+  for (int x = 0; x < cols; ++x) {
+    v[x] = short(up[x] + 2 * mid[x] + down[x]);  // smoothed down the column, for dx
+    d[x] = short(down[x] - up[x]);               // differenced down the column, for dy
+  }
+  for (int x = 1; x < cols - 1; ++x) {
+    dx[x] = short(v[x + 1] - v[x - 1]);
+    dy[x] = short(d[x - 1] + 2 * d[x] + d[x + 1]);
+  }
+  // The first and last columns' outer neighbours are their inner ones, reflected.
+  dx[0] = 0;
+  dy[0] = short(2 * d[1] + 2 * d[0]);
+  dx[cols - 1] = 0;
+  dy[cols - 1] = short(2 * d[cols - 2] + 2 * d[cols - 1]);
+}
+
 GradientLevel Gradients(const cv::Mat& image, float min_contrast) {
   GradientLevel level;
-  // 16-bit Sobel of each channel; per pixel the channel with the strongest gradient. Both by
-  // bands of rows in parallel (the Sobel of a band reads the rows around it, as the whole
-  // image's would).
+  // Per row: each channel's 16-bit Sobel, then per pixel the channel with the strongest
+  // gradient; bands of rows in parallel, with no full-size Sobel images in between.
   std::vector<cv::Mat> channels;
   cv::split(image, channels);
-  const int cols = image.cols, nc = int(channels.size());
-  std::vector<cv::Mat> dx(channels.size()), dy(channels.size());
-  for (std::size_t c = 0; c < channels.size(); ++c) {
-    dx[c].create(image.size(), CV_16S);
-    dy[c].create(image.size(), CV_16S);
-  }
+  const int cols = image.cols, rows = image.rows, nc = int(channels.size());
   level.magnitude.create(image.size(), CV_32F);
   level.bins.create(image.size(), CV_8U);
   level.direction.create(image.size(), CV_32FC2);
   // Magnitudes divided by 8 so that a step of h grey levels gives about h / 2 per pixel over
   // the 3-pixel Sobel support, independent of the kernel's weights.
   const float min_squared = std::max(1.f, 64.f * min_contrast * min_contrast);
-  tbb::parallel_for(tbb::blocked_range<int>(0, image.rows, 60), [&](const tbb::blocked_range<int>& rows) {
-    for (std::size_t c = 0; c < channels.size(); ++c) {
-      cv::Mat bx = dx[c].rowRange(rows.begin(), rows.end()), by = dy[c].rowRange(rows.begin(), rows.end());
-      cv::Sobel(channels[c].rowRange(rows.begin(), rows.end()), bx, CV_16S, 1, 0, 3);
-      cv::Sobel(channels[c].rowRange(rows.begin(), rows.end()), by, CV_16S, 0, 1, 3);
-    }
+  tbb::parallel_for(tbb::blocked_range<int>(0, rows, 60), [&](const tbb::blocked_range<int>& band) {
+    std::vector<short> sobel(std::size_t(cols) * std::size_t(2 * nc + 2));
     std::vector<float> scratch(2 * static_cast<std::size_t>(cols));
-    for (int y = rows.begin(); y < rows.end(); ++y) {
-      const short* gx[3];
-      const short* gy[3];
+    const short* gx[3];
+    const short* gy[3];
+    for (int y = band.begin(); y < band.end(); ++y) {
+      const int above = y > 0 ? y - 1 : std::min(1, rows - 1), below = y + 1 < rows ? y + 1 : std::max(0, rows - 2);
+      short* v = sobel.data() + std::size_t(2 * nc) * std::size_t(cols);
+      short* d = v + cols;
       for (int c = 0; c < nc; ++c) {
-        gx[c] = dx[std::size_t(c)].ptr<short>(y);
-        gy[c] = dy[std::size_t(c)].ptr<short>(y);
+        const cv::Mat& plane = channels[std::size_t(c)];
+        short* dx = sobel.data() + std::size_t(2 * c) * std::size_t(cols);
+        short* dy = dx + cols;
+        SobelRow(plane.ptr<uchar>(above), plane.ptr<uchar>(y), plane.ptr<uchar>(below), cols, v, d, dx, dy);
+        gx[c] = dx;
+        gy[c] = dy;
       }
       float* m = level.magnitude.ptr<float>(y);
-      float* d = level.direction.ptr<float>(y);
+      float* dir = level.direction.ptr<float>(y);
       uchar* b = level.bins.ptr<uchar>(y);
       if (nc == 3) {
-        GradientRow<3>(gx, gy, cols, min_squared, scratch.data(), m, d, b);
+        GradientRow<3>(gx, gy, cols, min_squared, scratch.data(), m, dir, b);
       } else {
-        GradientRow<1>(gx, gy, cols, min_squared, scratch.data(), m, d, b);
+        GradientRow<1>(gx, gy, cols, min_squared, scratch.data(), m, dir, b);
       }
     }
   });

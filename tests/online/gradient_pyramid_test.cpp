@@ -102,5 +102,50 @@ TEST(GradientPyramid, DirectionsAndBinsMatchTheExactGradientEverywhere) {
   EXPECT_GT(checked, 300);
 }
 
+TEST(GradientPyramid, ColourTakesTheStrongestChannelOfOpenCvsSobelToTheBit) {
+  // Noise in three channels, an odd size: per pixel the channel whose 16-bit Sobel (OpenCV's, of
+  // the whole image, borders reflected) is strongest, the first of equals; its magnitude, unit
+  // direction and bin exactly as for a grey image of that channel there.
+  cv::Mat img(67, 101, CV_8UC3);
+  cv::randu(img, cv::Scalar::all(0), cv::Scalar::all(256));
+  cv::GaussianBlur(img, img, {3, 3}, 0.8);
+  const float min_contrast = 10.f;
+  const auto level = BuildGradientPyramid(img, {1, min_contrast})[0];
+  std::vector<cv::Mat> planes;
+  cv::split(img, planes);
+  std::vector<cv::Mat> gx(3), gy(3), grey(3);
+  for (int c = 0; c < 3; ++c) {
+    cv::Sobel(planes[std::size_t(c)], gx[std::size_t(c)], CV_16S, 1, 0, 3);
+    cv::Sobel(planes[std::size_t(c)], gy[std::size_t(c)], CV_16S, 0, 1, 3);
+  }
+  int differing = 0, strong = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      int best = 0, best_q = -1;
+      for (int c = 0; c < 3; ++c) {
+        const int u = gx[std::size_t(c)].at<short>(y, x), v = gy[std::size_t(c)].at<short>(y, x), q = u * u + v * v;
+        if (q > best_q) {
+          best_q = q;
+          best = c;
+        }
+      }
+      const float u = gx[std::size_t(best)].at<short>(y, x), v = gy[std::size_t(best)].at<short>(y, x);
+      const float len = std::sqrt(float(best_q));
+      differing += level.magnitude.at<float>(y, x) != 0.125f * len;
+      const bool is_strong = float(best_q) >= 64.f * min_contrast * min_contrast;
+      strong += is_strong;
+      const auto d = level.direction.at<cv::Vec2f>(y, x);
+      if (!is_strong) {
+        differing += d[0] != 0.f || d[1] != 0.f || level.bins.at<uchar>(y, x) != 0;
+        continue;
+      }
+      const float inv = 1.f / std::max(len, 1.f);
+      differing += d[0] != u * inv || d[1] != v * inv;
+      differing += level.bins.at<uchar>(y, x) != (1 << OrientationBin(std::atan2(v, u)));
+    }
+  EXPECT_EQ(differing, 0);
+  EXPECT_GT(strong, 2000);
+}
+
 }  // namespace
 }  // namespace protofind
