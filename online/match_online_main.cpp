@@ -14,11 +14,13 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <future>
 #include <iostream>
 
 #include "common/cli.h"
 #include "common/error.h"
 #include "common/files.h"
+#include "common/hash.h"
 #include "common/log.h"
 #include "common/stop_signals.h"
 #include "common/threading.h"
@@ -62,6 +64,45 @@ struct Options {
 // Row-major 3x3, as the JSON lines carry rotations.
 nlohmann::json RowMajor(const Eigen::Matrix3d& r) {
   return {r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2)};
+}
+
+// How a run was made, for everything it writes: the tool and its version, every option, and
+// the packs and calibration files with their SHA-256 (the frames are named per frame line).
+nlohmann::json RunRecord(const Options& o) {
+  nlohmann::json inputs = nlohmann::json::array();
+  auto add = [&](const fs::path& p, const char* role) { inputs.push_back({{"role", role}, {"file", p.string()}, {"sha256", Sha256File(p)}}); };
+  for (const auto& p : o.packs) add(p, "pack");
+  add(o.calib, "calib");
+  if (!o.stereo_calib.empty()) add(o.stereo_calib, "stereo_calib");
+  const SearchOptions& s = o.search;
+  const nlohmann::json options = {{"input", o.input},
+                                  {"right", o.right},
+                                  {"calib_units", o.calib_units},
+                                  {"bop", o.bop.string()},
+                                  {"overlay", o.overlay.string()},
+                                  {"min_score", s.min_score},
+                                  {"min_refined_score", o.min_refined_score},
+                                  {"greediness", s.greediness},
+                                  {"num_matches", s.num_matches},
+                                  {"max_overlap", s.max_overlap},
+                                  {"min_contrast", s.min_contrast},
+                                  {"levels", s.levels},
+                                  {"roll_min_deg", o.roll_min_deg},
+                                  {"roll_max_deg", o.roll_max_deg},
+                                  {"candidates", s.candidates},
+                                  {"more_places", s.more_places},
+                                  {"place_views", s.place_views},
+                                  {"min_top_radius", s.min_top_radius_px},
+                                  {"max_top_scan", s.max_top_scan},
+                                  {"threads", o.threads},
+                                  {"refine", o.refine},
+                                  {"up_turns", o.up_turns},
+                                  {"track", o.track},
+                                  {"side_by_side", o.side_by_side},
+                                  {"scene_id", o.scene_id},
+                                  {"obj_ids", o.obj_ids},
+                                  {"obj_id", o.obj_id}};
+  return {{"tool", "match-online"}, {"tool_version", kVersion}, {"options", options}, {"inputs", inputs}};
 }
 
 // A detection of one frame with everything measured about it.
@@ -204,6 +245,8 @@ int Run(const Options& o) {
   const StopSignals stop_signals;
   o.search.Check();
   const auto limit = LimitThreads(o.threads);
+  // The run's record (the inputs' hashes) while the packs are read.
+  std::future<nlohmann::json> record = std::async(std::launch::async, [&o] { return RunRecord(o); });
   // Packs: each becomes its own set of models; all must be for the calibration's camera.
   std::vector<std::unique_ptr<SearchModels>> packs;
   std::vector<std::string> pack_names;
@@ -247,6 +290,7 @@ int Run(const Options& o) {
   int im_id = 0;
   std::optional<CameraCalibration> calib;
   std::vector<Detection> bop;
+  nlohmann::json made_with;  // RunRecord, once the first frame and the calibration are read
   if (!o.overlay.empty()) EnsureDirectory(o.overlay);
   int frame_index = 0;
   SearchOptions search = o.search;
@@ -294,6 +338,13 @@ int Run(const Options& o) {
       calib = ReadCameraCalibration(o.calib, std::make_pair(frame.cols, frame.rows));
       if (calib->has_distortion()) PF_LOG_WARN("{}: distortion is not removed yet; frames are used as they are", o.calib.string());
       for (std::size_t i = 0; i < packs.size(); ++i) CheckCamera(packs[i]->camera, calib->camera, pack_names[i], o.calib.string());
+    }
+    if (made_with.is_null()) {  // the inputs all read: the run's record, first of the lines
+      made_with = record.get();
+      nlohmann::json line = made_with;
+      line["type"] = "run";
+      std::cout << line.dump() << "\n";
+      if (!o.overlay.empty()) WriteFileAtomic(o.overlay / "made_with.json", made_with.dump(1) + "\n");
     }
     if (frame.cols != calib->camera.width || frame.rows != calib->camera.height) {
       throw InputError(name + ": the frame is " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) + ", the calibration " +
@@ -540,7 +591,11 @@ int Run(const Options& o) {
   }
   const bool interrupted = StopRequested().load();
   if (frame_index == 0 && !interrupted) throw InputError(o.input + ": no frame could be read");
-  if (!o.bop.empty()) WriteBopCsv(o.bop, bop);
+  if (!o.bop.empty()) {
+    WriteBopCsv(o.bop, bop);
+    // BOP's CSV has no room for it: the record beside it.
+    if (!made_with.is_null()) WriteFileAtomic(fs::path(o.bop.string() + ".made_with.json"), made_with.dump(1) + "\n");
+  }
   std::cout << nlohmann::json({{"type", "summary"}, {"frames", frame_index}, {"detections", total},
                                {"time_per_frame_s", frame_index ? total_time / frame_index : 0.0}, {"interrupted", interrupted},
                                {"camera_stopped", camera_stopped}})

@@ -11,6 +11,7 @@
 #include <opencv2/core/persistence.hpp>
 
 #include "common/files.h"
+#include "common/hash.h"
 #include "common/json_file.h"
 #include "common/random.h"
 #include "formats/mesh_io.h"
@@ -97,6 +98,24 @@ TEST(MatchOnline, FindsRenderedObjectsAndWritesJsonLinesBopAndOverlays) {
     lines++;
   }
   EXPECT_GE(lines, 3) << r.output;
+  // How the run was made: its first line, and beside the BOP file and in the overlay folder.
+  std::string first;
+  for (std::istringstream all(r.output); std::getline(all, first) && (first.empty() || first[0] != '{');) {
+  }
+  const auto run = nlohmann::json::parse(first);
+  EXPECT_EQ(run["type"], "run");
+  EXPECT_EQ(run["tool"], "match-online");
+  EXPECT_FALSE(run["tool_version"].get<std::string>().empty());
+  EXPECT_EQ(run["options"]["bop"], (d.dir / "det.csv").string());
+  EXPECT_EQ(run["options"]["place_views"], 16);
+  ASSERT_EQ(run["inputs"].size(), 2u);
+  EXPECT_EQ(run["inputs"][0]["role"], "pack");
+  EXPECT_EQ(run["inputs"][0]["sha256"], Sha256File(d.dir / "pack.h5"));
+  EXPECT_EQ(run["inputs"][1]["sha256"], Sha256File(d.dir / "bop/calibration/camera.yml"));
+  nlohmann::json record = run;
+  record.erase("type");
+  EXPECT_EQ(ReadJsonFile(d.dir / "det.csv.made_with.json"), record);
+  EXPECT_EQ(ReadJsonFile(d.dir / "overlay/made_with.json"), record);
   // Without the turns: the same threshold, and the flag is accepted.
   const auto plain = testing::RunCommand(d.Args((d.dir / "pack.h5").string(), (d.dir / "bop/calibration/camera.yml").string(), images) +
                                          " --no-up-turns");
