@@ -395,8 +395,7 @@ bool SamePlace(const Candidate& a, const Candidate& b, float view_radius_px) {
 // more than `bar` (at least `floor`), best first, placed at `at`. At a coarse top level a
 // partly hidden object is a few pixels across, and the samples the spread scores give its place
 // are often views far from its own (40-60 degrees off, at another distance) scoring 0.5-0.6
-// where its own view scores 0.7: every view at the place costs about what 60 positions of the
-// scan do.
+// where its own view scores 0.7; over all views, its own or a near one ranks in the first ten.
 std::vector<Candidate> PlaceViews(const SearchModels::Level& top, const std::vector<char>* allowed, const GradientLevel& fine, const CameraIntrinsics& k_fine,
                                   const Candidate& at, double bar, double floor, double greediness) {
   std::vector<Candidate> out;
