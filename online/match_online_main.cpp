@@ -399,8 +399,9 @@ int Run(const Options& o) {
       if (!o.refine) {
         out = StrongestPerModel(std::move(refined), options.max_overlap, options.num_matches);
       } else {
-        // The detections kept, each with its rivals at its place (KeptRivals): refined once more
-        // from the views nearest to their poses, turned, polished; the best final score wins.
+        // The detections kept, each with its rivals (KeptRivals; none at another kept one's
+        // place): refined once more from the views nearest to their poses, turned, polished; the
+        // best final score wins.
         const std::vector<std::size_t> chosen = StrongestPerModelIndices(refined, options.max_overlap, options.num_matches);
         std::vector<Match> ranked_matches;
         for (const auto& fd : refined) ranked_matches.push_back(fd.m);
@@ -408,8 +409,12 @@ int Run(const Options& o) {
         out.resize(chosen.size());
         tbb::parallel_for(std::size_t(0), chosen.size(), [&](std::size_t c) {
           RefinedMatch rm;
+          std::vector<std::size_t> others;
+          for (std::size_t j : chosen) {
+            if (j != chosen[c]) others.push_back(j);
+          }
           const std::size_t winner =
-              RefineKeptWithRivals(*packs[pi], ranked_matches, ranked, chosen[c], options.max_overlap, pyramid[0], packs[pi]->camera, o.up_turns, &rm);
+              RefineKeptWithRivals(*packs[pi], ranked_matches, ranked, chosen[c], options.max_overlap, pyramid[0], packs[pi]->camera, o.up_turns, &rm, others);
           out[c] = refined[winner];
           out[c].rm = std::move(rm);
         });

@@ -336,13 +336,18 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
   Polish(level, k, r);
 }
 
-std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap) {
+std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap,
+                                    const std::vector<std::size_t>& also_kept) {
   std::vector<std::size_t> out;
   for (std::size_t i = 0; i < matches.size(); ++i) {
-    if (i == kept || (matches[i].model == matches[kept].model && BoxIoU(matches[i].box, matches[kept].box) > max_overlap &&
-                      ranking_scores[i] >= ranking_scores[kept] - kRivalMargin)) {
-      out.push_back(i);
+    if (i != kept && matches[i].model != matches[kept].model) continue;
+    const bool at_its_place = BoxIoU(matches[i].box, matches[kept].box) > max_overlap;
+    if (!at_its_place) {
+      bool anothers = false;
+      for (std::size_t j : also_kept) anothers = anothers || j == i || BoxIoU(matches[i].box, matches[j].box) > max_overlap;
+      if (anothers) continue;
     }
+    if (i == kept || ranking_scores[i] >= ranking_scores[kept] - (at_its_place ? kRivalMargin : kOtherPlaceMargin)) out.push_back(i);
   }
   std::stable_sort(out.begin(), out.end(), [&](std::size_t a, std::size_t b) {
     return (a == kept) != (b == kept) ? a == kept : ranking_scores[a] > ranking_scores[b];
@@ -369,10 +374,11 @@ std::size_t RefineKeptRivals(const SearchModels& models, int model, const Gradie
 }
 
 std::size_t RefineKeptWithRivals(const SearchModels& models, const std::vector<Match>& matches, const std::function<const RefinedMatch&(std::size_t)>& ranked,
-                                 std::size_t kept, double max_overlap, const GradientLevel& level, const CameraIntrinsics& k, bool up_turns, RefinedMatch* out) {
+                                 std::size_t kept, double max_overlap, const GradientLevel& level, const CameraIntrinsics& k, bool up_turns, RefinedMatch* out,
+                                 const std::vector<std::size_t>& also_kept) {
   std::vector<double> ranking_scores;
   for (std::size_t i = 0; i < matches.size(); ++i) ranking_scores.push_back(ranked(i).pose.score);
-  const std::vector<std::size_t> rivals = KeptRivals(matches, ranking_scores, kept, max_overlap);
+  const std::vector<std::size_t> rivals = KeptRivals(matches, ranking_scores, kept, max_overlap, also_kept);
   std::vector<RefinedMatch> rms;
   for (std::size_t i : rivals) rms.push_back(ranked(i));
   const std::size_t best = RefineKeptRivals(models, matches[kept].model, level, k, &rms, up_turns);

@@ -150,7 +150,10 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
 // under kSureScore, the kept refinement runs for its rivals too and the best final score wins.
 // The rivals of matches[kept]: the matches of its model whose search boxes overlap its box by
 // more than `max_overlap` and whose ranking score (`ranking_scores`, one per match) is at least
-// its own less kRivalMargin; matches[kept] first, then best first, at most kKeptRivals in all.
+// its own less kRivalMargin, and those elsewhere within kOtherPlaceMargin of it (a partly hidden
+// object's place a hair behind a place of clutter: YCB mug frame 38, 0.558 against 0.567),
+// except at the places of the other detections kept (`also_kept`: with several matches asked
+// for, each keeps its own place); matches[kept] first, then best first, at most kKeptRivals in all.
 // On the four 90-frame hidden sets of the recall bench (generated mug, YCB mug, teapot, pitcher)
 // recall went 0.77 / 0.69 / 0.86 / 0.83 -> 0.79 / 0.79 / 0.93 / 0.89; without kSureScore (every
 // detection's rivals refined) 0.82 / 0.79 / 0.94 / 0.89, but the bench_match frames took three
@@ -158,8 +161,13 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
 // with 0.75 twice as long). At most 4 rivals within 0.1: 0.79 / 0.76 / 0.92 / 0.88.
 constexpr std::size_t kKeptRivals = 8;
 constexpr double kRivalMargin = 0.15;
+// On the 90-frame hidden sets, rivals elsewhere within 0.02 / 0.05 / 0.1: pitcher 0.911 -> 0.922 /
+// 0.933 / 0.933, generated mug 0.900 / 0.900 / 0.889, YCB mug 0.800 throughout (false positives
+// 11.1 -> 11.1 / 12.2 / 12.2), teapot unchanged.
+constexpr double kOtherPlaceMargin = 0.05;
 constexpr double kSureScore = 0.7;
-std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap);
+std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap,
+                                    const std::vector<std::size_t>& also_kept = {});
 // RefineKeptMatch for rivals[0] (the kept detection), and when it ends under kSureScore for the
 // others too; the index of the one with the best final score (the first of equal ones), which
 // alone is polished (the others are left before their polish). Rivals not needed are left as
@@ -170,6 +178,7 @@ std::size_t RefineKeptRivals(const SearchModels& models, int model, const Gradie
 // `ranked(i)` the ranking's refinement of matches[i] (its score the ranking score); the winner's
 // refinement in *out and its index into `matches` returned.
 std::size_t RefineKeptWithRivals(const SearchModels& models, const std::vector<Match>& matches, const std::function<const RefinedMatch&(std::size_t)>& ranked,
-                                 std::size_t kept, double max_overlap, const GradientLevel& level, const CameraIntrinsics& k, bool up_turns, RefinedMatch* out);
+                                 std::size_t kept, double max_overlap, const GradientLevel& level, const CameraIntrinsics& k, bool up_turns, RefinedMatch* out,
+                                 const std::vector<std::size_t>& also_kept = {});
 
 }  // namespace protofind

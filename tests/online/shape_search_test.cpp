@@ -482,17 +482,27 @@ TEST(MatchRefinement, KeptRivalsAreTheMatchesAtItsPlaceWithinTheMargin) {
   add(0, 105, 0.55);  // 1: a rival
   add(0, 100, 0.60 - kRivalMargin - 0.01);  // 2: too far behind
   add(1, 100, 0.58);  // 3: another model
-  add(0, 300, 0.59);  // 4: another place
+  add(0, 300, 0.60 - kOtherPlaceMargin - 0.01);  // 4: another place, too far behind for one
   add(0, 98, 0.62);   // 5: a rival that ranks above the kept one
-  for (int i = 0; i < 10; ++i) add(0, 102, 0.50);  // 6-15: rivals, more than the cap holds
+  add(0, 400, 0.60 - kOtherPlaceMargin + 0.01);  // 6: another place, close enough
+  for (int i = 0; i < 10; ++i) add(0, 102, 0.50);  // 7-16: rivals, more than the cap holds
   const std::vector<std::size_t> rivals = KeptRivals(matches, scores, 0, 0.5);
   ASSERT_EQ(rivals.size(), kKeptRivals);
   EXPECT_EQ(rivals[0], 0u);  // the kept one first
   EXPECT_EQ(rivals[1], 5u);
-  EXPECT_EQ(rivals[2], 1u);
-  for (std::size_t j = 3; j < rivals.size(); ++j) EXPECT_EQ(rivals[j], j + 3) << "then the equal ones in order";
-  // Alone at its place, a match is its own only rival.
-  EXPECT_EQ(KeptRivals(matches, scores, 4, 0.5), std::vector<std::size_t>{4});
+  EXPECT_EQ(rivals[2], 6u);
+  EXPECT_EQ(rivals[3], 1u);
+  for (std::size_t j = 4; j < rivals.size(); ++j) EXPECT_EQ(rivals[j], j + 3) << "then the equal ones in order";
+  // Not at the place of another detection kept.
+  const std::vector<std::size_t> beside_six = KeptRivals(matches, scores, 0, 0.5, {6});
+  ASSERT_EQ(beside_six.size(), kKeptRivals);
+  EXPECT_EQ(beside_six[2], 1u);
+  EXPECT_EQ(std::count(beside_six.begin(), beside_six.end(), 6u), 0);
+  // Elsewhere, a match ahead is a rival and one further behind than kOtherPlaceMargin is not.
+  const std::vector<Match> two = {matches[0], matches[4]};
+  const std::vector<double> two_scores = {scores[0], scores[4]};
+  EXPECT_EQ(KeptRivals(two, two_scores, 0, 0.5), std::vector<std::size_t>{0});
+  EXPECT_EQ(KeptRivals(two, two_scores, 1, 0.5), (std::vector<std::size_t>{1, 0}));
 }
 
 TEST(MatchRefinement, OfTwoPosesApartThatScoreAlikeTheOneAgreeingWithMoreOfTheImageWins) {
