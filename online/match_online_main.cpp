@@ -74,34 +74,23 @@ nlohmann::json RunRecord(const Options& o) {
   for (const auto& p : o.packs) add(p, "pack");
   add(o.calib, "calib");
   if (!o.stereo_calib.empty()) add(o.stereo_calib, "stereo_calib");
-  const SearchOptions& s = o.search;
-  const nlohmann::json options = {{"input", o.input},
-                                  {"right", o.right},
-                                  {"calib_units", o.calib_units},
-                                  {"bop", o.bop.string()},
-                                  {"overlay", o.overlay.string()},
-                                  {"min_score", s.min_score},
-                                  {"min_refined_score", o.min_refined_score},
-                                  {"greediness", s.greediness},
-                                  {"num_matches", s.num_matches},
-                                  {"max_overlap", s.max_overlap},
-                                  {"min_contrast", s.min_contrast},
-                                  {"levels", s.levels},
-                                  {"roll_min_deg", o.roll_min_deg},
-                                  {"roll_max_deg", o.roll_max_deg},
-                                  {"candidates", s.candidates},
-                                  {"more_places", s.more_places},
-                                  {"place_views", s.place_views},
-                                  {"min_top_radius", s.min_top_radius_px},
-                                  {"max_top_scan", s.max_top_scan},
-                                  {"threads", o.threads},
-                                  {"refine", o.refine},
-                                  {"up_turns", o.up_turns},
-                                  {"track", o.track},
-                                  {"side_by_side", o.side_by_side},
-                                  {"scene_id", o.scene_id},
-                                  {"obj_ids", o.obj_ids},
-                                  {"obj_id", o.obj_id}};
+  nlohmann::json options = o.search.ToJson();
+  options.update({{"input", o.input},
+                  {"right", o.right},
+                  {"calib_units", o.calib_units},
+                  {"bop", o.bop.string()},
+                  {"overlay", o.overlay.string()},
+                  {"min_refined_score", o.min_refined_score},
+                  {"roll_min_deg", o.roll_min_deg},
+                  {"roll_max_deg", o.roll_max_deg},
+                  {"threads", o.threads},
+                  {"refine", o.refine},
+                  {"up_turns", o.up_turns},
+                  {"track", o.track},
+                  {"side_by_side", o.side_by_side},
+                  {"scene_id", o.scene_id},
+                  {"obj_ids", o.obj_ids},
+                  {"obj_id", o.obj_id}});
   return {{"tool", "match-online"}, {"tool_version", kVersion}, {"options", options}, {"inputs", inputs}};
 }
 

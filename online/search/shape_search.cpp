@@ -31,6 +31,12 @@ void SearchOptions::Check() const {
   }
 }
 
+nlohmann::json SearchOptions::ToJson() const {
+  return {{"min_score", min_score},       {"greediness", greediness}, {"num_matches", num_matches}, {"max_overlap", max_overlap},
+          {"min_contrast", min_contrast}, {"levels", levels},         {"candidates", candidates},   {"more_places", more_places},
+          {"place_views", place_views},   {"min_top_radius", min_top_radius_px},                    {"max_top_scan", max_top_scan}};
+}
+
 namespace {
 
 constexpr std::size_t kSparseFeatures = 320;

@@ -15,6 +15,7 @@
 // are compared with the nearest views, and below it with that view's features scaled, down to
 // the full image.
 #include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
 #include <algorithm>
@@ -55,6 +56,8 @@ struct SearchOptions {
   PoseNarrowing narrow;
   std::vector<PoseNarrowing> per_model;
   void Check() const;
+  // The scalar options, by the names of match-online's flags (for records of how a run was made).
+  nlohmann::json ToJson() const;
 };
 
 // A view pack prepared for searching: per model and stored level, the views with their features
