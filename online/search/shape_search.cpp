@@ -533,18 +533,25 @@ Candidate BestRelative(const SearchModels::Model& m, const CameraIntrinsics& cam
   const auto& level = m.levels.front();
   const GradientLevel& g = pyramid[std::size_t(level.level)];
   const CameraIntrinsics k = camera.AtLevel(level.level);
-  Candidate best = c;
   std::vector<int> views = Relatives(m, c.view);
   views.insert(views.begin(), c.view);
-  for (int v : views) {
-    if (allowed && !(*allowed)[std::size_t(v)]) continue;
+  // Each view's climbs in parallel (the place's search is one task of a few), each view's best
+  // kept, then the best of them in the views' order: the first of equal scores, as one loop.
+  std::vector<Candidate> best_of(views.size(), Candidate{-1, 0, 0, 0, 0});
+  tbb::parallel_for(std::size_t(0), views.size(), [&](std::size_t i) {
+    const int v = views[i];
+    if (allowed && !(*allowed)[std::size_t(v)]) return;
     const auto& view = level.views[std::size_t(v)];
     const double step = 1.0 / std::max(2.0f, view.radius_px);
     ClimbNearbyRolls(view.sparse, g, k, c.x, c.y, c.r, step, 1.0, o, roll_lo, roll_hi, [&](Candidate p) {
       p.view = v;
       p.score = ScoreAt(view.columns, g, k, p.x, p.y, p.r, 1.0, 0.0, 0.0);
-      if (p.score > best.score) best = p;
+      if (p.score > best_of[i].score) best_of[i] = p;
     });
+  });
+  Candidate best = c;
+  for (const Candidate& p : best_of) {
+    if (p.score > best.score) best = p;
   }
   return best;
 }
