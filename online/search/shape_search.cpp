@@ -386,6 +386,37 @@ struct Candidate {
   double x = 0, y = 0, r = 0;
 };
 
+// The scan's candidates best first: by score, equal scores in the scan's order (view, rotation,
+// row, column), as a stable sort of them in that order gives them; but sorted only as far as
+// they are read (a frame's scan of a pack with thousands of top-level views yields 10^5 of them,
+// and the choice of the few hundred to sample reads a few thousand; a full sort took 10 ms).
+class BestFirst {
+ public:
+  explicit BestFirst(std::vector<Candidate> c) : c_(std::move(c)) {}
+  std::size_t size() const { return c_.size(); }
+  // Stays valid while later ones are read (only the unsorted rest is reordered).
+  const Candidate& operator[](std::size_t i) {
+    if (i >= sorted_) {
+      const std::size_t upto = std::min(c_.size(), std::max({i + 1, 4 * sorted_, std::size_t(2048)}));
+      const auto from = c_.begin() + std::ptrdiff_t(sorted_), to = c_.begin() + std::ptrdiff_t(upto);
+      if (to != c_.end()) std::nth_element(from, to, c_.end(), Before);
+      std::sort(from, to, Before);
+      sorted_ = upto;
+    }
+    return c_[i];
+  }
+
+ private:
+  static bool Before(const Candidate& a, const Candidate& b) {
+    if (a.score != b.score) return a.score > b.score;
+    if (a.view != b.view) return a.view < b.view;
+    if (a.r != b.r) return a.r < b.r;
+    return a.y != b.y ? a.y < b.y : a.x < b.x;
+  }
+  std::vector<Candidate> c_;
+  std::size_t sorted_ = 0;
+};
+
 // Candidates closer than a quarter of their view's radius (at least 1 px) are at one place.
 double PlaceRadius(float view_radius_px) { return 0.25 * std::max(4.0f, view_radius_px); }
 // (Squared: the selection compares each candidate with the kept ones around it, thousands of
@@ -703,8 +734,11 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       per_view[vi] = std::move(found);
     });
     std::vector<Candidate> all;
+    std::size_t found = 0;
+    for (const auto& f : per_view) found += f.size();
+    all.reserve(found);
     for (const auto& f : per_view) all.insert(all.end(), f.begin(), f.end());
-    std::stable_sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
+    BestFirst best_first(std::move(all));
     // A few per place: the top level cannot tell views that differ in small parts (a handle)
     // apart, so up to `per_place` candidates near each other (a quarter of the view's size) go
     // down the pyramid, where the finer levels decide.
@@ -715,7 +749,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     // Then, with `more_places`, the best candidate of each of up to that many places not yet
     // represented (a place whose candidates are few and weak at the top level, an object partly
     // hidden, would otherwise lose to a few textured places that fill the quota).
-    auto select = [&](const std::vector<Candidate>& sorted, int per_place, int count, int more_places) {
+    auto select = [&](auto& sorted, int per_place, int count, int more_places) {  // sorted: best first
       std::vector<Candidate> kept;
       std::vector<std::vector<int>> grid(std::size_t(gw * gh));
       auto cell_of = [&](const Candidate& c) { return std::pair{std::clamp(int(c.x / cell), 0, gw - 1), std::clamp(int(c.y / cell), 0, gh - 1)}; };
@@ -735,9 +769,8 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
         grid[std::size_t(gy * gw + gx)].push_back(int(kept.size()));
         kept.push_back(c);
       };
-      for (const auto& c : sorted) {
-        if (int(kept.size()) >= count) break;
-        if (near_kept(c, per_place) < per_place) keep(c);
+      for (std::size_t i = 0; i < sorted.size() && int(kept.size()) < count; ++i) {
+        if (near_kept(sorted[i], per_place) < per_place) keep(sorted[i]);
       }
       for (std::size_t i = 0, added = 0; i < sorted.size() && int(added) < more_places; ++i) {
         if (near_kept(sorted[i], 1) > 0) continue;
@@ -754,7 +787,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     // and speckled clutter a plain mug in full view ranked behind 500 samples on them.
     const int fine = top.level > 0 ? top.level - 1 : -1;
     const CameraIntrinsics k_fine = models.camera.AtLevel(std::max(0, fine));
-    std::vector<Candidate> kept = select(all, kPool * o.per_place, kPool * o.candidates, o.more_places);
+    std::vector<Candidate> kept = select(best_first, kPool * o.per_place, kPool * o.candidates, o.more_places);
     // The samples' views placed once per view and rotation (a view has several samples).
     std::vector<std::pair<int, double>> placings;
     for (const auto& c : kept) placings.emplace_back(c.view, c.r);
