@@ -154,8 +154,8 @@ struct ScoreSetup {
   bool can_stop;  // whether the bound ever exceeds 0 (min_score and greediness 0: it never does)
 };
 
-ScoreSetup MakeScoreSetup(const GradientLevel& level, const CameraIntrinsics& k, double x, double y, double r, double scale, double n,
-                          double min_score, double greediness) {
+// The placement part of the setup: where the features land (x, y, r, scale on `level`).
+ScoreSetup PlacementSetup(const GradientLevel& level, const CameraIntrinsics& k, double x, double y, double r, double scale) {
   // The view looks at the object centre; a match elsewhere is the same view seen by a camera
   // turned towards (x, y) and rolled by r: features move by that rotation's homography, which
   // keeps the perspective of off-centre objects right. PlaceFeature as one homography of the
@@ -171,12 +171,23 @@ ScoreSetup MakeScoreSetup(const GradientLevel& level, const CameraIntrinsics& k,
   q.stride = level.direction.step1();
   q.w = level.direction.cols;
   q.h_px = level.direction.rows;
+  return q;
+}
+
+// The termination part, for `n` features.
+void SetTermination(ScoreSetup* q, double n, double min_score, double greediness) {
   // HALCON-style termination: safe (the rest all perfect would not reach min_score) blended
   // with greedy (the rest scoring like those so far would not); in sums, the bound after m
   // features is stop_a + stop_b m.
-  q.stop_a = n * (1 - greediness) * (min_score - 1);
-  q.stop_b = (1 - greediness) + greediness * min_score;
-  q.can_stop = q.stop_a + q.stop_b * n > 0;  // the bound's largest value (stop_a <= 0 <= stop_b); sums are >= 0
+  q->stop_a = n * (1 - greediness) * (min_score - 1);
+  q->stop_b = (1 - greediness) + greediness * min_score;
+  q->can_stop = q->stop_a + q->stop_b * n > 0;  // the bound's largest value (stop_a <= 0 <= stop_b); sums are >= 0
+}
+
+ScoreSetup MakeScoreSetup(const GradientLevel& level, const CameraIntrinsics& k, double x, double y, double r, double scale, double n,
+                          double min_score, double greediness) {
+  ScoreSetup q = PlacementSetup(level, k, x, y, r, scale);
+  SetTermination(&q, n, min_score, greediness);
   return q;
 }
 
@@ -255,14 +266,20 @@ __attribute__((target("avx2"))) double ScoreAvx2(const SearchModels::FeatureColu
   return LaneSum(lanes) / double(n);
 }
 
+// ScoreAt at a placement already set up (PlacementSetup), which several views can share.
+double ScoreWith(const SearchModels::FeatureColumns& features, ScoreSetup q, double min_score, double greediness) {
+  if (features.count == 0) return 0;
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  SetTermination(&q, double(features.count), min_score, greediness);
+  return avx2 ? ScoreAvx2(features, q) : ScorePlain(features, q);
+}
+
 }  // namespace
 
 double ScoreAt(const SearchModels::FeatureColumns& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y, double r,
                double scale, double min_score, double greediness) {
   if (features.count == 0) return 0;
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  const ScoreSetup q = MakeScoreSetup(level, k, x, y, r, scale, double(features.count), min_score, greediness);
-  return avx2 ? ScoreAvx2(features, q) : ScorePlain(features, q);
+  return ScoreWith(features, PlacementSetup(level, k, x, y, r, scale), min_score, greediness);
 }
 
 double ScoreAtWithoutSimd(const SearchModels::FeatureColumns& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y,
@@ -437,12 +454,16 @@ std::vector<Candidate> PlaceViews(const SearchModels::Level& top, const std::vec
                                   const Candidate& at, double bar, double floor, double greediness) {
   std::vector<Candidate> out;
   const double need = std::max(bar, floor);
+  // The four pixels' placements set up once for all the views (with the teapot's 2,111
+  // top-level views, setting them up for each view took 6 ms of a frame's search).
+  ScoreSetup pixels[4];
+  for (int ey = 0; ey <= 1; ++ey)
+    for (int ex = 0; ex <= 1; ++ex) pixels[2 * ey + ex] = PlacementSetup(fine, k_fine, 2 * at.x + ex, 2 * at.y + ey, at.r, 2.0);
   for (std::size_t vi = 0; vi < top.views.size(); ++vi) {
     const auto& view = top.views[vi];
     if (view.features.empty() || (allowed && !(*allowed)[vi])) continue;
     double best = -1;
-    for (int ey = 0; ey <= 1; ++ey)
-      for (int ex = 0; ex <= 1; ++ex) best = std::max(best, ScoreAt(view.columns, fine, k_fine, 2 * at.x + ex, 2 * at.y + ey, at.r, 2.0, need, greediness));
+    for (const ScoreSetup& q : pixels) best = std::max(best, ScoreWith(view.columns, q, need, greediness));
     if (best > bar && best >= floor) out.push_back({best, int(vi), at.x, at.y, at.r});
   }
   std::stable_sort(out.begin(), out.end(), [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
