@@ -290,6 +290,63 @@ double ScoreAtWithoutSimd(const SearchModels::FeatureColumns& features, const Gr
 
 namespace {
 
+// Of the 16 scan scores at `at` (a row of stride `stride`, with the rows above and below and a
+// column either side inside), a bit for each that is at least `threshold`, above its four
+// neighbours before it in raster order and at least its four after it: the scan's peaks as the
+// one-by-one test finds them away from the borders.
+__attribute__((target("avx2"))) inline __m256i AtLeast16(__m256i v, __m256i other) { return _mm256_cmpeq_epi16(_mm256_max_epu16(v, other), v); }
+__attribute__((target("avx2"))) inline __m256i Above16(__m256i v, __m256i other) {
+  return _mm256_andnot_si256(_mm256_cmpeq_epi16(_mm256_max_epu16(other, v), other), _mm256_set1_epi16(-1));
+}
+__attribute__((target("avx2"))) inline __m256i Load16(const std::uint16_t* p) { return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)); }
+__attribute__((target("avx2"))) unsigned PeakMask16(const std::uint16_t* at, std::size_t stride, int threshold) {
+  const std::ptrdiff_t s = std::ptrdiff_t(stride);
+  const __m256i v = Load16(at);
+  __m256i m = AtLeast16(v, _mm256_set1_epi16(short(std::uint16_t(std::clamp(threshold, 0, 65535)))));
+  m = _mm256_and_si256(m, _mm256_and_si256(_mm256_and_si256(Above16(v, Load16(at - s - 1)), Above16(v, Load16(at - s))),
+                                           _mm256_and_si256(Above16(v, Load16(at - s + 1)), Above16(v, Load16(at - 1)))));
+  m = _mm256_and_si256(m, _mm256_and_si256(_mm256_and_si256(AtLeast16(v, Load16(at + 1)), AtLeast16(v, Load16(at + s - 1))),
+                                           _mm256_and_si256(AtLeast16(v, Load16(at + s)), AtLeast16(v, Load16(at + s + 1)))));
+  // Lanes to bytes (per 128-bit half: lanes 0-7 to bytes 0-7, lanes 8-15 to bytes 16-23), a bit each.
+  const unsigned bytes = unsigned(_mm256_movemask_epi8(_mm256_packs_epi16(m, _mm256_setzero_si256())));
+  return (bytes & 0xffu) | ((bytes >> 8) & 0xff00u);
+}
+
+}  // namespace
+
+void ScanPeaks(const std::uint16_t* score, std::size_t stride, int cols, int rows, int x_lo, int x_hi, int y_lo, int y_hi, int threshold, bool simd,
+               std::vector<std::pair<int, int>>* out) {
+  out->clear();
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  auto check = [&](int x, int y) {
+    const int v = score[std::size_t(y) * stride + std::size_t(x)];
+    if (v < threshold) return;
+    bool peak = true;
+    for (int dy = -1; dy <= 1 && peak; ++dy)
+      for (int dx = -1; dx <= 1 && peak; ++dx) {
+        const int u = x + dx, q = y + dy;
+        if ((dx || dy) && u >= 0 && q >= 0 && u < cols && q < rows) {
+          const int other = score[std::size_t(q) * stride + std::size_t(u)];
+          peak = other < v || (other == v && (q > y || (q == y && u > x)));
+        }
+      }
+    if (peak) out->emplace_back(x, y);
+  };
+  const int inner_lo = std::max(x_lo, 1), inner_hi = std::min(x_hi, cols - 1);
+  for (int y = y_lo; y < y_hi; ++y) {
+    int x = x_lo;
+    if (simd && avx2 && y >= 1 && y + 1 < rows) {
+      for (; x < inner_lo; ++x) check(x, y);
+      for (; x + 16 <= inner_hi; x += 16) {
+        for (unsigned m = PeakMask16(score + std::size_t(y) * stride + std::size_t(x), stride, threshold); m; m &= m - 1) out->emplace_back(x + __builtin_ctz(m), y);
+      }
+    }
+    for (; x < x_hi; ++x) check(x, y);
+  }
+}
+
+namespace {
+
 // Response maps of the top level (LINE-2D): orientations spread over a 3x3 neighbourhood, then
 // per model orientation bin the best |cos| (x kResponseScale) any spread orientation gives,
 // padded by `margin` zeros on every side (even, so that the phases below line up). Each map is
@@ -718,6 +775,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       const int threshold = int(std::ceil(0.85 * o.min_score * kResponseScale * double(n)));
       std::vector<Placed> placed(n);
       std::vector<Candidate> found;
+      std::vector<std::pair<int, int>> peaks;
       for (int k = 0; k < steps; ++k) {
         const double r = steps == 1 ? 0.5 * (roll_lo + roll_hi) : roll_lo + (roll_hi - roll_lo) * k / (steps - 1);
         std::fill(score.begin(), score.end(), 0);
@@ -735,21 +793,10 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
           }
           AddRun(group.data(), score.data(), run_begin, run_end);
         }
-        for (int y = cy_lo; y < cy_hi; ++y) {
-          for (int x = cx_lo; x < cx_hi; ++x) {
-            const int v = score[std::size_t(y) * S + std::size_t(x)];
-            if (v < threshold) continue;
-            bool peak = true;
-            for (int dy = -1; dy <= 1 && peak; ++dy)
-              for (int dx = -1; dx <= 1 && peak; ++dx) {
-                const int u = x + dx, q = y + dy;
-                if ((dx || dy) && u >= 0 && q >= 0 && u < cw && q < ch) {
-                  const int other = score[std::size_t(q) * S + std::size_t(u)];
-                  peak = other < v || (other == v && (q > y || (q == y && u > x)));
-                }
-              }
-            if (peak) found.push_back({v / (kResponseScale * double(n)), int(vi), double(2 * x), double(2 * y), r});
-          }
+        ScanPeaks(score.data(), S, cw, ch, cx_lo, cx_hi, cy_lo, cy_hi, threshold, true, &peaks);
+        for (const auto& [x, y] : peaks) {
+          const int v = score[std::size_t(y) * S + std::size_t(x)];
+          found.push_back({v / (kResponseScale * double(n)), int(vi), double(2 * x), double(2 * y), r});
         }
       }
       per_view[vi] = std::move(found);

@@ -19,7 +19,9 @@
 #include <opencv2/core.hpp>
 
 #include <algorithm>
+#include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/camera.h"
@@ -165,5 +167,12 @@ double ScoreAt(const SearchModels::FeatureColumns& features, const GradientLevel
 // ScoreAt without AVX2 whatever the processor (for the test that the two agree).
 double ScoreAtWithoutSimd(const SearchModels::FeatureColumns& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y,
                           double r, double scale, double min_score, double greediness);
+
+// The top-level scan's peaks in an image of scores (`cols` x `rows`, rows `stride` apart): each
+// position of [x_lo, x_hi) x [y_lo, y_hi) scoring at least `threshold` that no neighbour inside
+// the image beats (an equal one before it in raster order beats it), in raster order into *out.
+// With `simd`, 16 positions at a time with AVX2 where the processor has it (the same peaks).
+void ScanPeaks(const std::uint16_t* score, std::size_t stride, int cols, int rows, int x_lo, int x_hi, int y_lo, int y_hi, int threshold, bool simd,
+               std::vector<std::pair<int, int>>* out);
 
 }  // namespace protofind

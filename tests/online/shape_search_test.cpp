@@ -223,6 +223,47 @@ Eigen::Isometry3d ViewAt(const ViewPack& pack, std::size_t v, double x, double y
   return turn * view;
 }
 
+// The scan's peaks 16 at a time are the one-by-one test's, and both are the definition's: at
+// least the threshold, above the neighbours before in raster order, at least those after (ties
+// are common: scores are sums of a few small integers), the image's borders and a region inside it.
+TEST(ShapeSearch, ScanPeaksSixteenAtATimeAreTheOneByOneTestsAndTheDefinitions) {
+  Rng rng(17);
+  std::size_t peaks = 0, interior = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const int cols = 3 + int(rng.Below(70)), rows = 1 + int(rng.Below(30));
+    const std::size_t stride = std::size_t(cols) + rng.Below(9);
+    // Values past `cols` in a row are never read as neighbours: give them junk.
+    std::vector<std::uint16_t> score(stride * std::size_t(rows));
+    const int top = trial % 3 == 0 ? 65535 : 6;  // the full range (unsigned comparisons), or a few values, many of them equal
+    for (auto& v : score) v = std::uint16_t(rng.Below(std::uint64_t(top) + 1));
+    const int x_lo = trial % 2 ? int(rng.Below(std::uint64_t(cols))) : 0, y_lo = trial % 2 ? int(rng.Below(std::uint64_t(rows))) : 0;
+    const int x_hi = trial % 2 ? x_lo + 1 + int(rng.Below(std::uint64_t(cols - x_lo))) : cols;
+    const int y_hi = trial % 2 ? y_lo + 1 + int(rng.Below(std::uint64_t(rows - y_lo))) : rows;
+    const int threshold = int(rng.Below(std::uint64_t(top) + 1));
+    std::vector<std::pair<int, int>> simd, plain, wanted;
+    ScanPeaks(score.data(), stride, cols, rows, x_lo, x_hi, y_lo, y_hi, threshold, true, &simd);
+    ScanPeaks(score.data(), stride, cols, rows, x_lo, x_hi, y_lo, y_hi, threshold, false, &plain);
+    auto at = [&](int x, int y) { return int(score[std::size_t(y) * stride + std::size_t(x)]); };
+    for (int y = y_lo; y < y_hi; ++y)
+      for (int x = x_lo; x < x_hi; ++x) {
+        bool peak = at(x, y) >= threshold;
+        for (int q = std::max(0, y - 1); q <= std::min(rows - 1, y + 1); ++q)
+          for (int u = std::max(0, x - 1); u <= std::min(cols - 1, x + 1); ++u) {
+            const bool before = q < y || (q == y && u < x), after = q > y || (q == y && u > x);
+            if (before && at(u, q) >= at(x, y)) peak = false;
+            if (after && at(u, q) > at(x, y)) peak = false;
+          }
+        if (peak) wanted.emplace_back(x, y);
+      }
+    EXPECT_EQ(simd, wanted) << "trial " << trial << ": " << cols << " x " << rows;
+    EXPECT_EQ(plain, wanted) << "trial " << trial;
+    peaks += wanted.size();
+    for (const auto& [x, y] : wanted) interior += x > 0 && y > 0 && x + 1 < cols && y + 1 < rows;
+  }
+  EXPECT_GT(peaks, 100u);
+  EXPECT_GT(interior, 50u);  // where the 16 at a time run
+}
+
 TEST(ShapeSearch, FurtherPlacesReachAPartlyHiddenObjectTheCandidateQuotaLeftOut) {
   // Two teapots: one whole, one partly beyond the right edge of the frame (its top-level
   // candidates all score below the whole one's many). With a quota of 4 candidates, all near one
