@@ -40,13 +40,15 @@ struct SearchOptions {
   int levels = 0;             // pyramid levels to use; 0: those of the pack
   double roll_min_rad = 0, roll_max_rad = 0;  // in-plane rotation range; both 0: the pack's
   int candidates = 64;        // top-level candidates tracked down, per model
-  // The scan starts on the coarsest stored level whose views' median radius reaches this,
-  // (the recall bench's mug packs scan on a level of median 7.4-7.6 px, their views 5-10 px: with
-  // the samples scored exactly one level finer, a place that small is still found; 8 put the
-  // bench_match pack, median 7.1 px there, on the next finer level, for 25-30% of match-online's
+  // The scan starts on the coarsest stored level whose views' median radius reaches this
+  // (the recall bench's mug packs scan on a level of median 7.4-7.6 px, their views 5-10 px:
+  // with the samples scored exactly one level finer, a place that small is still found; 8 put
+  // the bench_match pack, 7.1 px there, on the next finer level, for 25-30% of match-online's
   // time and no recall: 360 frames of the YCB and a generated mug at 0.6-0.67 m, unoccluded and
-  // 25% hidden, 331 against 330 found)
-  float min_top_radius_px = 6;
+  // 25% hidden, 331 against 330 found. Smaller loses: the YCB mug at 0.68-0.76 m, 6.2 px on its
+  // coarsest level, 60 + 60 frames: 112 -> 108 found scanning there; at 0.645-0.715 m, 6.6 px,
+  // 115 -> 115 but one unoccluded frame lost)
+  float min_top_radius_px = 7;
   double max_top_scan = 5e9;    // unless scanning that level (features x pixels, one roll step) costs more than this
   int per_place = 8;          // of them, at most this many near one place (views the top level cannot tell apart)
   int more_places = 16;       // and before the final choice, the best of this many further places, one each (a partly hidden object)
