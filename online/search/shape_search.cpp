@@ -445,12 +445,31 @@ __attribute__((target_clones("avx2", "default"))) void AddRun(const uchar* __res
 struct Placed {
   int orientation, dx, dy;
 };
+// OrientationBin(Wrap(a)) without their fmod calls for |a| < 2 pi (there fmod(a, pi) is a, a - pi
+// or a + pi, each exact): the same bin (the teapot's scan places 550k features a frame).
+int WrappedBin(double a) {
+  if (!(std::abs(a) < 2 * M_PI)) return OrientationBin(Wrap(a));
+  if (a >= M_PI) {
+    a -= M_PI;
+  } else if (a <= -M_PI) {
+    a += M_PI;
+  }
+  if (a < 0) a += M_PI;
+  // a in [0, pi]: fmod(a, pi) in OrientationBin is a but at pi itself (0: bin 0; pi gives 8 % 8 = 0 too).
+  return int(a / (M_PI / kOrientationBins) + 0.5) % kOrientationBins;
+}
+// std::lround without the call: the whole part and what is left, both exact.
+int RoundHalfAway(double v) {
+  const double t = double(static_cast<long long>(v));
+  const double f = v - t;
+  return int(t) + (f >= 0.5) - (f <= -0.5);
+}
 void PlaceOnTop(const SearchModels::View& view, double r, std::vector<Placed>* placed) {
   const double c = std::cos(r), s = std::sin(r);
   placed->resize(view.features.size());
   for (std::size_t i = 0; i < view.features.size(); ++i) {
     const auto& f = view.features[i];
-    (*placed)[i] = {OrientationBin(Wrap(f.angle + r)), int(std::lround(c * f.dx - s * f.dy)), int(std::lround(s * f.dx + c * f.dy))};
+    (*placed)[i] = {WrappedBin(f.angle + r), RoundHalfAway(c * f.dx - s * f.dy), RoundHalfAway(s * f.dx + c * f.dy)};
   }
 }
 
