@@ -458,7 +458,8 @@ int WrappedBin(double a) {
   // a in [0, pi]: fmod(a, pi) in OrientationBin is a but at pi itself (0: bin 0; pi gives 8 % 8 = 0 too).
   return int(a / (M_PI / kOrientationBins) + 0.5) % kOrientationBins;
 }
-// std::lround without the call: the whole part and what is left, both exact.
+// std::lround without the call: the whole part and what is left, both exact (offsets of a few
+// hundred pixels; far inside long long).
 int RoundHalfAway(double v) {
   const double t = double(static_cast<long long>(v));
   const double f = v - t;
