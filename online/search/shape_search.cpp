@@ -441,6 +441,17 @@ __attribute__((target_clones("avx2", "default"))) void AddRun(const uchar* __res
   for (std::size_t i = begin; i < end; ++i) dst[i] = std::uint16_t(dst[i] + src[i]);
 }
 
+// dst[i] = a[i] + b[i], dst[i] = src[i] and the same widened, for i in [begin, end).
+__attribute__((target_clones("avx2", "default"))) void SumRuns(const uchar* __restrict a, const uchar* __restrict b, uchar* __restrict dst, std::size_t begin,
+                                                               std::size_t end) {
+  for (std::size_t i = begin; i < end; ++i) dst[i] = uchar(a[i] + b[i]);
+}
+void CopyRun(const uchar* src, uchar* dst, std::size_t begin, std::size_t end) { std::copy(src + begin, src + end, dst + begin); }
+__attribute__((target_clones("avx2", "default"))) void WidenRun(const uchar* __restrict src, std::uint16_t* __restrict dst, std::size_t begin,
+                                                                std::size_t end) {
+  for (std::size_t i = begin; i < end; ++i) dst[i] = src[i];
+}
+
 // A view's features on the top level at rotation r: orientation bin and whole-pixel offset.
 struct Placed {
   int orientation, dx, dy;
@@ -798,20 +809,30 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       std::vector<std::pair<int, int>> peaks;
       for (int k = 0; k < steps; ++k) {
         const double r = steps == 1 ? 0.5 * (roll_lo + roll_hi) : roll_lo + (roll_hi - roll_lo) * k / (steps - 1);
-        std::fill(score.begin(), score.end(), 0);
         PlaceOnTop(view, r, &placed);
+        // A feature's run of responses: position 2X + dx + margin of the padded map is in phase
+        // (dx + margin) & 1, at X + ((dx + margin) >> 1).
+        auto run_of = [&](const Placed& p) {
+          const int u = p.dx + maps.margin, v = p.dy + maps.margin;
+          return maps.Phase(p.orientation, v & 1, u & 1) + std::size_t(v >> 1) * S + std::size_t(u >> 1);
+        };
         // Sums of up to kGroup features in 8 bits (twice the lanes per instruction), added to
-        // the 16-bit score after each group.
+        // the 16-bit score after each group. A group's first two runs set its sums and the first
+        // group sets the score (inside the runs' span; outside it the score stays 0 from its
+        // allocation): no clearing passes (the teapot's scan cleared 100 MB a frame).
         for (std::size_t g0 = 0; g0 < n; g0 += kGroup) {
-          std::fill(group.begin(), group.end(), 0);
-          for (std::size_t i = g0; i < std::min(n, g0 + kGroup); ++i) {
-            const Placed& p = placed[i];
-            // Position 2X + dx + margin of the padded map: phase (dx + margin) & 1, at X + ((dx + margin) >> 1).
-            const int u = p.dx + maps.margin, v = p.dy + maps.margin;
-            const uchar* phase = maps.Phase(p.orientation, v & 1, u & 1) + std::size_t(v >> 1) * S + std::size_t(u >> 1);
-            AddRun(phase, group.data(), run_begin, run_end);
+          const std::size_t g1 = std::min(n, g0 + kGroup);
+          if (g1 - g0 == 1) {
+            CopyRun(run_of(placed[g0]), group.data(), run_begin, run_end);
+          } else {
+            SumRuns(run_of(placed[g0]), run_of(placed[g0 + 1]), group.data(), run_begin, run_end);
           }
-          AddRun(group.data(), score.data(), run_begin, run_end);
+          for (std::size_t i = g0 + 2; i < g1; ++i) AddRun(run_of(placed[i]), group.data(), run_begin, run_end);
+          if (g0 == 0) {
+            WidenRun(group.data(), score.data(), run_begin, run_end);
+          } else {
+            AddRun(group.data(), score.data(), run_begin, run_end);
+          }
         }
         ScanPeaks(score.data(), S, cw, ch, cx_lo, cx_hi, cy_lo, cy_hi, threshold, true, &peaks);
         for (const auto& [x, y] : peaks) {
