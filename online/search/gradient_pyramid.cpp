@@ -17,7 +17,16 @@ void GradientPyramidOptions::Check() const {
 }
 
 int OrientationBin(double angle_rad) {
-  double a = std::fmod(angle_rad, M_PI);
+  // fmod(a, pi): for |a| < 2 pi it is a, a - pi or a + pi, each exact, so without the call there
+  // (the top-level scan bins every feature of every view at every roll: 550k a frame for a teapot).
+  double a = angle_rad;
+  if (!(std::abs(a) < 2 * M_PI)) {
+    a = std::fmod(a, M_PI);
+  } else if (a >= M_PI) {
+    a -= M_PI;
+  } else if (a <= -M_PI) {
+    a += M_PI;
+  }
   if (a < 0) a += M_PI;
   return int(std::floor(a / (M_PI / kOrientationBins) + 0.5)) % kOrientationBins;
 }

@@ -41,11 +41,6 @@ namespace {
 
 constexpr std::size_t kSparseFeatures = 320;
 
-double Wrap(double a) {  // to [0, pi)
-  a = std::fmod(a, M_PI);
-  return a < 0 ? a + M_PI : a;
-}
-
 }  // namespace
 
 SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
@@ -184,13 +179,6 @@ void SetTermination(ScoreSetup* q, double n, double min_score, double greediness
   q->can_stop = q->stop_a + q->stop_b * n > 0;  // the bound's largest value (stop_a <= 0 <= stop_b); sums are >= 0
 }
 
-ScoreSetup MakeScoreSetup(const GradientLevel& level, const CameraIntrinsics& k, double x, double y, double r, double scale, double n,
-                          double min_score, double greediness) {
-  ScoreSetup q = PlacementSetup(level, k, x, y, r, scale);
-  SetTermination(&q, n, min_score, greediness);
-  return q;
-}
-
 // The sum of eight lanes, in double, in lane order (both paths).
 double LaneSum(const float* lanes) {
   double sum = 0;
@@ -285,7 +273,9 @@ double ScoreAt(const SearchModels::FeatureColumns& features, const GradientLevel
 double ScoreAtWithoutSimd(const SearchModels::FeatureColumns& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y,
                           double r, double scale, double min_score, double greediness) {
   if (features.count == 0) return 0;
-  return ScorePlain(features, MakeScoreSetup(level, k, x, y, r, scale, double(features.count), min_score, greediness));
+  ScoreSetup q = PlacementSetup(level, k, x, y, r, scale);
+  SetTermination(&q, double(features.count), min_score, greediness);
+  return ScorePlain(features, q);
 }
 
 namespace {
@@ -456,19 +446,6 @@ __attribute__((target_clones("avx2", "default"))) void WidenRun(const uchar* __r
 struct Placed {
   int orientation, dx, dy;
 };
-// OrientationBin(Wrap(a)) without their fmod calls for |a| < 2 pi (there fmod(a, pi) is a, a - pi
-// or a + pi, each exact): the same bin (the teapot's scan places 550k features a frame).
-int WrappedBin(double a) {
-  if (!(std::abs(a) < 2 * M_PI)) return OrientationBin(Wrap(a));
-  if (a >= M_PI) {
-    a -= M_PI;
-  } else if (a <= -M_PI) {
-    a += M_PI;
-  }
-  if (a < 0) a += M_PI;
-  // a in [0, pi]: fmod(a, pi) in OrientationBin is a but at pi itself (0: bin 0; pi gives 8 % 8 = 0 too).
-  return int(a / (M_PI / kOrientationBins) + 0.5) % kOrientationBins;
-}
 // std::lround without the call: the whole part and what is left, both exact (offsets of a few
 // hundred pixels; far inside long long).
 int RoundHalfAway(double v) {
@@ -481,7 +458,7 @@ void PlaceOnTop(const SearchModels::View& view, double r, std::vector<Placed>* p
   placed->resize(view.features.size());
   for (std::size_t i = 0; i < view.features.size(); ++i) {
     const auto& f = view.features[i];
-    (*placed)[i] = {WrappedBin(f.angle + r), RoundHalfAway(c * f.dx - s * f.dy), RoundHalfAway(s * f.dx + c * f.dy)};
+    (*placed)[i] = {OrientationBin(f.angle + r), RoundHalfAway(c * f.dx - s * f.dy), RoundHalfAway(s * f.dx + c * f.dy)};
   }
 }
 
