@@ -6,31 +6,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include <immintrin.h>
 #include <tbb/parallel_for.h>
 
 namespace protofind {
 namespace {
-
-struct Prepared {
-  Eigen::Vector3d point;    // object frame
-  Eigen::Vector3d tangent;  // object frame: a 3D direction that projects onto the edge at the start
-};
-
-// Where an edge point falls under `pose`, its edge normal there and the projection's Jacobian
-// `du` (d pixel / d camera point); false behind the camera or when the edge is seen end-on.
-inline __attribute__((always_inline)) bool ProjectEdge(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const Prepared& p, Eigen::Vector3d* c, Eigen::Vector2d* u,
-                 Eigen::Vector2d* n, Eigen::Matrix<double, 2, 3>* du) {
-  *c = pose * p.point;
-  const double z = c->z();
-  if (z <= 1e-6) return false;
-  *u = k.Project(*c);
-  *du << k.fx / z, 0, -k.fx * c->x() / (z * z), 0, k.fy / z, -k.fy * c->y() / (z * z);
-  const Eigen::Vector2d tangent = *du * (pose.linear() * p.tangent);
-  const double len = tangent.norm();
-  if (len < 1e-6) return false;  // the tangent is about 1 px long at the start
-  *n = Eigen::Vector2d(-tangent.y(), tangent.x()) / len;
-  return true;
-}
 
 // The full-resolution level as the refinement reads it: raw pointers and row strides, taken
 // once (not through the cv::Mat headers at every read).
@@ -108,11 +88,107 @@ struct Normal {
 double NarrowedRange(double range) { return std::max(2.0, range * 0.6); }
 
 // Points per block of the refinement's sums (a block is one task).
-constexpr std::size_t kBlock = 128;
+constexpr std::size_t kBlock = ProjectedEdges::kSize;
 // The widest search along a normal, in pixels (RefineOptions::search_px is held to it).
 constexpr int kMaxReach = 32;
 
 }  // namespace
+
+namespace {
+
+// ProjectEdges' arithmetic for one point (i of `p`, into j of `out`). `m` is the pose's 4x4
+// matrix, column-major.
+inline void ProjectOne(const CameraIntrinsics& k, const double* m, const EdgeColumns& p, std::size_t i, ProjectedEdges* out, std::size_t j) {
+  const double px = p.x[i], py = p.y[i], pz = p.z[i];
+  const double cx = ((m[0] * px + m[4] * py) + m[8] * pz) + m[12];
+  const double cy = ((m[1] * px + m[5] * py) + m[9] * pz) + m[13];
+  const double cz = ((m[2] * px + m[6] * py) + m[10] * pz) + m[14];
+  const double ux = k.fx * cx / cz + k.cx, uy = k.fy * cy / cz + k.cy;
+  const double zz = cz * cz;
+  const double d00 = k.fx / cz, d02 = -k.fx * cx / zz, d11 = k.fy / cz, d12 = -k.fy * cy / zz;
+  const double tx = p.tx[i], ty = p.ty[i], tz = p.tz[i];
+  const double r0 = (m[0] * tx + m[4] * ty) + m[8] * tz;
+  const double r1 = (m[1] * tx + m[5] * ty) + m[9] * tz;
+  const double r2 = m[2] * tx + (m[6] * ty + m[10] * tz);
+  const double t0 = (d00 * r0 + 0.0 * r1) + d02 * r2;
+  const double t1 = (0.0 * r0 + d11 * r1) + d12 * r2;
+  const double len = std::sqrt(t0 * t0 + t1 * t1);
+  const double nx = -t1 / len, ny = t0 / len;
+  out->cx[j] = cx;
+  out->cy[j] = cy;
+  out->cz[j] = cz;
+  out->ux[j] = ux;
+  out->uy[j] = uy;
+  out->nx[j] = nx;
+  out->ny[j] = ny;
+  out->ax[j] = d00 * nx + 0.0 * ny;
+  out->ay[j] = 0.0 * nx + d11 * ny;
+  out->az[j] = d02 * nx + d12 * ny;
+  out->ok[j] = !(cz <= 1e-6) && !(len < 1e-6);
+}
+
+__attribute__((target("avx2"))) inline __m256d Splat(double v) { return _mm256_set1_pd(v); }
+__attribute__((target("avx2"))) inline __m256d Add4(__m256d a, __m256d b) { return _mm256_add_pd(a, b); }
+__attribute__((target("avx2"))) inline __m256d Mul4(__m256d a, __m256d b) { return _mm256_mul_pd(a, b); }
+__attribute__((target("avx2"))) inline __m256d Div4(__m256d a, __m256d b) { return _mm256_div_pd(a, b); }
+
+// ProjectOne for four points at a time (i .. i + 3 into j .. j + 3).
+__attribute__((target("avx2"))) void ProjectFour(const CameraIntrinsics& k, const double* m, const EdgeColumns& p, std::size_t i, ProjectedEdges* out,
+                                                 std::size_t j) {
+  const __m256d zero = _mm256_setzero_pd();
+  const __m256d px = _mm256_loadu_pd(&p.x[i]), py = _mm256_loadu_pd(&p.y[i]), pz = _mm256_loadu_pd(&p.z[i]);
+  const __m256d cx = Add4(Add4(Add4(Mul4(Splat(m[0]), px), Mul4(Splat(m[4]), py)), Mul4(Splat(m[8]), pz)), Splat(m[12]));
+  const __m256d cy = Add4(Add4(Add4(Mul4(Splat(m[1]), px), Mul4(Splat(m[5]), py)), Mul4(Splat(m[9]), pz)), Splat(m[13]));
+  const __m256d cz = Add4(Add4(Add4(Mul4(Splat(m[2]), px), Mul4(Splat(m[6]), py)), Mul4(Splat(m[10]), pz)), Splat(m[14]));
+  const __m256d fx = Splat(k.fx), fy = Splat(k.fy), nfx = Splat(-k.fx), nfy = Splat(-k.fy);
+  const __m256d ux = Add4(Div4(Mul4(fx, cx), cz), Splat(k.cx)), uy = Add4(Div4(Mul4(fy, cy), cz), Splat(k.cy));
+  const __m256d zz = Mul4(cz, cz);
+  const __m256d d00 = Div4(fx, cz), d02 = Div4(Mul4(nfx, cx), zz), d11 = Div4(fy, cz), d12 = Div4(Mul4(nfy, cy), zz);
+  const __m256d tx = _mm256_loadu_pd(&p.tx[i]), ty = _mm256_loadu_pd(&p.ty[i]), tz = _mm256_loadu_pd(&p.tz[i]);
+  const __m256d r0 = Add4(Add4(Mul4(Splat(m[0]), tx), Mul4(Splat(m[4]), ty)), Mul4(Splat(m[8]), tz));
+  const __m256d r1 = Add4(Add4(Mul4(Splat(m[1]), tx), Mul4(Splat(m[5]), ty)), Mul4(Splat(m[9]), tz));
+  const __m256d r2 = Add4(Mul4(Splat(m[2]), tx), Add4(Mul4(Splat(m[6]), ty), Mul4(Splat(m[10]), tz)));
+  const __m256d t0 = Add4(Add4(Mul4(d00, r0), Mul4(zero, r1)), Mul4(d02, r2));
+  const __m256d t1 = Add4(Add4(Mul4(zero, r0), Mul4(d11, r1)), Mul4(d12, r2));
+  const __m256d len = _mm256_sqrt_pd(Add4(Mul4(t0, t0), Mul4(t1, t1)));
+  const __m256d nx = Div4(_mm256_sub_pd(zero, t1), len), ny = Div4(t0, len);
+  _mm256_storeu_pd(&out->cx[j], cx);
+  _mm256_storeu_pd(&out->cy[j], cy);
+  _mm256_storeu_pd(&out->cz[j], cz);
+  _mm256_storeu_pd(&out->ux[j], ux);
+  _mm256_storeu_pd(&out->uy[j], uy);
+  _mm256_storeu_pd(&out->nx[j], nx);
+  _mm256_storeu_pd(&out->ny[j], ny);
+  _mm256_storeu_pd(&out->ax[j], Add4(Mul4(d00, nx), Mul4(zero, ny)));
+  _mm256_storeu_pd(&out->ay[j], Add4(Mul4(zero, nx), Mul4(d11, ny)));
+  _mm256_storeu_pd(&out->az[j], Add4(Mul4(d02, nx), Mul4(d12, ny)));
+  // Not <= (unordered counts as in front) and not < (unordered counts as long): as ProjectOne's tests.
+  const __m256d ok = _mm256_and_pd(_mm256_cmp_pd(cz, Splat(1e-6), _CMP_NLE_UQ), _mm256_cmp_pd(len, Splat(1e-6), _CMP_NLT_UQ));
+  const int bits = _mm256_movemask_pd(ok);
+  for (int b = 0; b < 4; ++b) out->ok[j + std::size_t(b)] = (bits >> b) & 1;
+}
+
+}  // namespace
+
+void EdgeColumns::Add(const Eigen::Vector3d& point, const Eigen::Vector3d& tangent) {
+  x.push_back(point.x());
+  y.push_back(point.y());
+  z.push_back(point.z());
+  tx.push_back(tangent.x());
+  ty.push_back(tangent.y());
+  tz.push_back(tangent.z());
+}
+
+void ProjectEdges(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const EdgeColumns& points, std::size_t begin, std::size_t count,
+                  ProjectedEdges* out, bool simd) {
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  const double* m = pose.matrix().data();
+  std::size_t j = 0;
+  if (simd && avx2) {
+    for (; j + 4 <= count; j += 4) ProjectFour(k, m, points, begin + j, out, j);
+  }
+  for (; j < count; ++j) ProjectOne(k, m, points, begin + j, out, j);
+}
 
 RefineOptions ContinuedAfter(const RefineOptions& o, int done) {
   RefineOptions next = o;
@@ -136,10 +212,10 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
   out.camera_from_object = start;
   // Each point's edge tangent in 3D: its own, or the direction, across the viewing ray, that
   // projects onto the edge's image tangent at the start pose.
-  std::vector<Prepared> prepared;
+  EdgeColumns prepared;
   for (const auto& p : points) {
     if ((start * p.point_m).z() <= 1e-6) continue;
-    prepared.push_back({p.point_m, p.tangent_m.isZero() ? EdgeTangent(k, start, p.point_m, p.normal_rad) : p.tangent_m});
+    prepared.Add(p.point_m, p.tangent_m.isZero() ? EdgeTangent(k, start, p.point_m, p.normal_rad) : p.tangent_m);
   }
   if (prepared.size() < 6) return out;
   const EdgeImage image(level);
@@ -157,13 +233,12 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
     std::vector<Normal> partial(blocks);
     auto accumulate = [&](std::size_t block) {
       Normal& acc = partial[block];
-      const std::size_t end = std::min(prepared.size(), (block + 1) * kBlock);
-      for (std::size_t i = block * kBlock; i < end; ++i) {
-        const Prepared& p = prepared[i];
-        Eigen::Vector3d c;
-        Eigen::Vector2d u, n;
-        Eigen::Matrix<double, 2, 3> du;
-        if (!ProjectEdge(k, pose, p, &c, &u, &n, &du)) continue;
+      const std::size_t begin = block * kBlock, count = std::min(kBlock, prepared.size() - begin);
+      ProjectedEdges projected;
+      ProjectEdges(k, pose, prepared, begin, count, &projected);
+      for (std::size_t i = 0; i < count; ++i) {
+        if (!projected.ok[i]) continue;
+        const Eigen::Vector2d u(projected.ux[i], projected.uy[i]), n(projected.nx[i], projected.ny[i]);
         // The nearest compatible edge along the normal (a local maximum of the gradient
         // magnitude), then sub-pixel: the strongest edge in range may be another one. Each
         // strength along the normal is read once, when first needed (-1: not yet).
@@ -205,7 +280,7 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
         const double w = q * q;
         // The residual's derivative by the twist (rotation w, translation t; d c = w x c + t):
         // with a = du^T n, d e = a . (w x c + t) = (c x a) . w + a . t.
-        const Eigen::Vector3d a = du.transpose() * n;
+        const Eigen::Vector3d a(projected.ax[i], projected.ay[i], projected.az[i]), c(projected.cx[i], projected.cy[i], projected.cz[i]);
         Eigen::Matrix<double, 6, 1> jr;
         jr << c.cross(a), a;
         for (int col = 0; col < 6; ++col) {  // the upper half, column by column (as Eigen's rankUpdate, inline)
@@ -253,7 +328,7 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
     if (range <= 2.0 && (o.final_tukey_px <= 0 || tukey <= o.final_tukey_px)) {
       double moved = 0;
       for (std::size_t i = 0; i < prepared.size(); i += std::max<std::size_t>(1, prepared.size() / 16)) {
-        const Eigen::Vector3d after = pose * prepared[i].point, before = delta.inverse() * after;
+        const Eigen::Vector3d after = pose * Eigen::Vector3d(prepared.x[i], prepared.y[i], prepared.z[i]), before = delta.inverse() * after;
         if (after.z() > 1e-6 && before.z() > 1e-6) moved = std::max(moved, (k.Project(after) - k.Project(before)).norm());
       }
       if (moved < o.converged_px) {
@@ -267,12 +342,13 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
   if (cov.allFinite()) out.covariance = cov;
   // The score at the refined pose: edge points on image edges of their direction.
   double sum = 0;
-  for (const auto& p : prepared) {
-    Eigen::Vector3d c;
-    Eigen::Vector2d u, n;
-    Eigen::Matrix<double, 2, 3> du;
-    if (!ProjectEdge(k, pose, p, &c, &u, &n, &du)) continue;
-    sum += image.Agreement(u.x(), u.y(), n);
+  ProjectedEdges projected;
+  for (std::size_t begin = 0; begin < prepared.size(); begin += kBlock) {
+    const std::size_t count = std::min(kBlock, prepared.size() - begin);
+    ProjectEdges(k, pose, prepared, begin, count, &projected);
+    for (std::size_t i = 0; i < count; ++i) {
+      if (projected.ok[i]) sum += image.Agreement(projected.ux[i], projected.uy[i], Eigen::Vector2d(projected.nx[i], projected.ny[i]));
+    }
   }
   out.score = sum / double(prepared.size());
   return out;

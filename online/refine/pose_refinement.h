@@ -27,6 +27,30 @@ struct EdgePoint {
 // image edge tangent of an edge point with normal `normal_rad` there, one pixel long.
 Eigen::Vector3d EdgeTangent(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const Eigen::Vector3d& point_m, double normal_rad);
 
+// Edge points as the refinement projects them: object-frame positions and 3D edge tangents
+// (EdgePoint::tangent_m, or EdgeTangent at the start pose), one array per coordinate.
+struct EdgeColumns {
+  std::vector<double> x, y, z, tx, ty, tz;
+  std::size_t size() const { return x.size(); }
+  void Add(const Eigen::Vector3d& point, const Eigen::Vector3d& tangent);
+};
+
+// Where EdgeColumns' points [begin, begin + count) fall under a pose, count <= kSize: camera point
+// c, pixel u, the image edge normal n (the projected tangent turned a quarter, unit length) and
+// a = du^T n, the residual's derivative by the camera point (du: d pixel / d c); ok[i] is 0
+// behind the camera or where the edge is seen end-on (the other fields are then meaningless).
+struct ProjectedEdges {
+  static constexpr std::size_t kSize = 128;
+  alignas(32) double cx[kSize], cy[kSize], cz[kSize], ux[kSize], uy[kSize], nx[kSize], ny[kSize], ax[kSize], ay[kSize], az[kSize];
+  alignas(32) unsigned char ok[kSize];
+};
+
+// Projects points [begin, begin + count) of `points` under `pose` into `out`, with AVX2 four at a
+// time where the processor has it and `simd` is true: the same numbers to the bit either way (the
+// operations and their order are the same; Eigen's order for pose * p and pose.linear() * t).
+void ProjectEdges(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const EdgeColumns& points, std::size_t begin, std::size_t count,
+                  ProjectedEdges* out, bool simd = true);
+
 struct RefineOptions {
   int iterations = 10;
   double search_px = 6;    // first search range along the normal; halves down to 2

@@ -368,6 +368,69 @@ double Reprojection(const std::vector<EdgePoint>& points, const CameraIntrinsics
   return sum / double(points.size());
 }
 
+// The refinement's projection of its edge points four at a time (AVX2, where the processor has
+// it) is the one-point arithmetic, and both are Eigen's (as the refinement computed it before it
+// had ProjectEdges) to the bit: camera point, pixel, edge normal and the residual's derivative;
+// points behind the camera and edges seen end-on are marked, with a tail that is not a multiple of
+// four and blocks that start inside the columns.
+TEST(PoseRefinement, EdgeProjectionFourAtATimeIsTheOnePointArithmeticAndEigens) {
+  Rng rng(23);
+  const CameraIntrinsics k{612.5, 609.25, 318.7, 241.3};
+  int compared = 0, marked = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    const Eigen::Vector3d axis = Eigen::Vector3d(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1)).normalized();
+    pose.rotate(Eigen::AngleAxisd(rng.Uniform(-M_PI, M_PI), axis));
+    pose.pretranslate(Eigen::Vector3d(rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2), rng.Uniform(0.3, 1.5)));
+    EdgeColumns points;
+    for (int i = 0; i < 300; ++i) {
+      Eigen::Vector3d p(rng.Uniform(-0.15, 0.15), rng.Uniform(-0.15, 0.15), rng.Uniform(-0.15, 0.15));
+      Eigen::Vector3d t(rng.Uniform(-1e-3, 1e-3), rng.Uniform(-1e-3, 1e-3), rng.Uniform(-1e-3, 1e-3));
+      if (i % 37 == 5) p = pose.inverse() * Eigen::Vector3d(0.1, 0.0, -0.2);                            // behind the camera
+      if (i % 41 == 7) t = pose.linear().transpose() * (pose * p).normalized() * 1e-3;                   // along the viewing ray
+      points.Add(p, t);
+    }
+    const std::size_t begin = std::size_t(rng.Below(60)), count = std::min<std::size_t>(ProjectedEdges::kSize - rng.Below(7), points.size() - begin);
+    ProjectedEdges simd, plain;
+    ProjectEdges(k, pose, points, begin, count, &simd, true);
+    ProjectEdges(k, pose, points, begin, count, &plain, false);
+    for (std::size_t j = 0; j < count; ++j) {
+      const std::size_t i = begin + j;
+      const Eigen::Vector3d p(points.x[i], points.y[i], points.z[i]), t(points.tx[i], points.ty[i], points.tz[i]);
+      // The reference, in Eigen's expressions.
+      const Eigen::Vector3d c = pose * p;
+      const double z = c.z();
+      Eigen::Matrix<double, 2, 3> du;
+      du << k.fx / z, 0, -k.fx * c.x() / (z * z), 0, k.fy / z, -k.fy * c.y() / (z * z);
+      const Eigen::Vector2d tangent = du * (pose.linear() * t);
+      const bool ok = z > 1e-6 && tangent.norm() >= 1e-6;
+      ASSERT_EQ(simd.ok[j], plain.ok[j]) << "point " << i;
+      ASSERT_EQ(bool(plain.ok[j]), ok) << "point " << i;
+      if (!ok) {
+        ++marked;
+        continue;
+      }
+      const Eigen::Vector2d u = k.Project(c), n = Eigen::Vector2d(-tangent.y(), tangent.x()) / tangent.norm();
+      const Eigen::Vector3d a = du.transpose() * n;
+      for (const ProjectedEdges* e : {&simd, &plain}) {
+        EXPECT_EQ(e->cx[j], c.x());
+        EXPECT_EQ(e->cy[j], c.y());
+        EXPECT_EQ(e->cz[j], c.z());
+        EXPECT_EQ(e->ux[j], u.x());
+        EXPECT_EQ(e->uy[j], u.y());
+        EXPECT_EQ(e->nx[j], n.x());
+        EXPECT_EQ(e->ny[j], n.y());
+        EXPECT_EQ(e->ax[j], a.x());
+        EXPECT_EQ(e->ay[j], a.y());
+        EXPECT_EQ(e->az[j], a.z()) << "point " << i;
+      }
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 4000);
+  EXPECT_GT(marked, 100);
+}
+
 TEST(PoseRefinement, PullsPerturbedPosesOntoTheImageEdges) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
