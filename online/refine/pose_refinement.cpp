@@ -200,10 +200,15 @@ RefineOptions ContinuedAfter(const RefineOptions& o, int done) {
 Eigen::Vector3d EdgeTangent(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const Eigen::Vector3d& point_m, double normal_rad) {
   const Eigen::Vector3d c = pose * point_m;
   if (c.z() <= 1e-6) return Eigen::Vector3d::Zero();
-  Eigen::Matrix<double, 2, 3> j;
-  j << k.fx / c.z(), 0, -k.fx * c.x() / (c.z() * c.z()), 0, k.fy / c.z(), -k.fy * c.y() / (c.z() * c.z());
-  const Eigen::Vector2d t2(-std::sin(normal_rad), std::cos(normal_rad));
-  return pose.linear().transpose() * (j.transpose() * (j * j.transpose()).inverse() * t2);
+  // The projection's Jacobian j = [[a, 0, b], [0, d, e]]; the shortest 3D direction that j maps
+  // onto the image tangent s is j^T (j j^T)^-1 s, written out (2x2 inverse in closed form).
+  const double iz = 1.0 / c.z();
+  const double a = k.fx * iz, b = -a * c.x() * iz, d = k.fy * iz, e = -d * c.y() * iz;
+  const double m00 = a * a + b * b, m01 = b * e, m11 = d * d + e * e;
+  const double det = m00 * m11 - m01 * m01;
+  const double sx = -std::sin(normal_rad), sy = std::cos(normal_rad);
+  const double gx = (m11 * sx - m01 * sy) / det, gy = (m00 * sy - m01 * sx) / det;
+  return pose.linear().transpose() * Eigen::Vector3d(a * gx, d * gy, b * gx + e * gy);
 }
 
 RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Isometry3d& start,
