@@ -245,25 +245,34 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
         if (!projected.ok[i]) continue;
         const Eigen::Vector2d u(projected.ux[i], projected.uy[i]), n(projected.nx[i], projected.ny[i]);
         // The nearest compatible edge along the normal (a local maximum of the gradient
-        // magnitude), then sub-pixel: the strongest edge in range may be another one. Each
-        // strength along the normal is read once, when first needed (-1: not yet).
+        // magnitude), then sub-pixel: the strongest edge in range may be another one. The
+        // strengths read so far are those of t in [-d - 1, d + 1] as the search widens to d.
         double profile[2 * kMaxReach + 3], magnitudes[2 * kMaxReach + 3];
-        std::fill(profile, profile + 2 * r + 3, -1.0);
         double* at = profile + r + 1;  // at[t] for t in [-r-1, r+1]
         double* magnitude = magnitudes + r + 1;  // the same pixels' magnitudes, whatever their direction
-        auto strength = [&](int t) {
-          if (at[t] < 0) at[t] = image.Strength(u.x() + t * n.x(), u.y() + t * n.y(), n, o.min_cos, &magnitude[t]);
-          return at[t];
-        };
+        auto read = [&](int t) { at[t] = image.Strength(u.x() + t * n.x(), u.y() + t * n.y(), n, o.min_cos, &magnitude[t]); };
+        auto peak = [&](int t) { return at[t] > 0 && at[t] >= at[t - 1] && at[t] >= at[t + 1]; };
+        read(-1);
+        read(0);
+        read(1);
         double best = 0;
         int best_t = 0;
-        for (int step = 0; step <= 2 * r; ++step) {
-          const int t = (step % 2 == 0) ? step / 2 : -(step + 1) / 2;
-          const double s = strength(t);
-          if (s > 0 && s >= strength(t - 1) && s >= strength(t + 1)) {
-            best = s;
-            best_t = t;
-            break;
+        if (peak(0)) {
+          best = at[0];
+        } else {
+          for (int d = 1; d <= r; ++d) {  // nearer first, the negative side first
+            read(-d - 1);
+            if (peak(-d)) {
+              best = at[-d];
+              best_t = -d;
+              break;
+            }
+            read(d + 1);
+            if (peak(d)) {
+              best = at[d];
+              best_t = d;
+              break;
+            }
           }
         }
         if (best <= 0) continue;
