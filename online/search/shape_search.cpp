@@ -246,9 +246,17 @@ __attribute__((target("avx2"))) double ScoreAvx2(const SearchModels::FeatureColu
     const __m256 v = _mm256_and_ps(_mm256_add_ps(_mm256_mul_ps(rnx, gx), _mm256_mul_ps(rny, gy)), abs_mask);
     acc = _mm256_add_ps(acc, _mm256_and_ps(v, mask));
     if (!q.can_stop) continue;
+    const double bound = q.stop_a + q.stop_b * double(std::min(n, i + L));
+    // The lanes' sum in float first, three additions (the lanes are >= 0: each at most 2^-24
+    // off, relatively): well above the bound, the exact sum is above it too, and the test below,
+    // the plain path's, would not stop.
+    const __m128 four = _mm_add_ps(_mm256_castps256_ps128(acc), _mm256_extractf128_ps(acc, 1));
+    const __m128 two = _mm_add_ps(four, _mm_movehl_ps(four, four));
+    const float approx = _mm_cvtss_f32(_mm_add_ss(two, _mm_shuffle_ps(two, two, 1)));
+    if (double(approx) > bound * (1 + 1e-5)) continue;
     _mm256_store_ps(lanes, acc);
     const double sum = LaneSum(lanes);
-    if (sum < q.stop_a + q.stop_b * double(std::min(n, i + L))) return sum / double(n);
+    if (sum < bound) return sum / double(n);
   }
   _mm256_store_ps(lanes, acc);
   return LaneSum(lanes) / double(n);
