@@ -92,10 +92,6 @@ constexpr std::size_t kBlock = ProjectedEdges::kSize;
 // The widest search along a normal, in pixels (RefineOptions::search_px is held to it).
 constexpr int kMaxReach = 32;
 
-}  // namespace
-
-namespace {
-
 // ProjectEdges' arithmetic for one point (i of `p`, into j of `out`). `m` is the pose's 4x4
 // matrix, column-major.
 inline void ProjectOne(const CameraIntrinsics& k, const double* m, const EdgeColumns& p, std::size_t i, ProjectedEdges* out, std::size_t j) {
