@@ -1,5 +1,8 @@
 #include "common/hash.h"
 
+#include <cpuid.h>
+#include <immintrin.h>
+
 #include <cstring>
 #include <fstream>
 #include <vector>
@@ -21,13 +24,8 @@ constexpr std::uint32_t kRound[64] = {
 
 inline std::uint32_t Rotr(std::uint32_t x, int n) { return (x >> n) | (x << (32 - n)); }
 
-}  // namespace
-
-Sha256::Sha256()
-    : h_{0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c, 0x1f83d9ab,
-         0x5be0cd19} {}
-
-void Sha256::Block(const std::uint8_t* p) {
+// FIPS 180-4's compression of one block into the state h.
+void PlainBlock(std::uint32_t* h_, const std::uint8_t* p) {
   std::uint32_t w[64];
   for (int i = 0; i < 16; ++i) {
     w[i] = (std::uint32_t(p[4 * i]) << 24) | (std::uint32_t(p[4 * i + 1]) << 16) |
@@ -52,20 +50,84 @@ void Sha256::Block(const std::uint8_t* p) {
   h_[0] += a; h_[1] += b; h_[2] += c; h_[3] += d; h_[4] += e; h_[5] += f; h_[6] += g; h_[7] += h;
 }
 
+// The same for `count` blocks with the SHA instructions. They keep the state as two quarters
+// (A, B, E, F) and (C, D, G, H), highest lane first, and do two rounds an instruction; the
+// message schedule four words at a time (msg1 adds sigma0, msg2 sigma1).
+__attribute__((target("sha,sse4.1,ssse3"))) void ShaBlocks(std::uint32_t* h, const std::uint8_t* p, std::size_t count) {
+  const __m128i big_endian = _mm_set_epi8(12, 13, 14, 15, 8, 9, 10, 11, 4, 5, 6, 7, 0, 1, 2, 3);
+  __m128i abcd = _mm_loadu_si128(reinterpret_cast<const __m128i*>(h));
+  __m128i efgh = _mm_loadu_si128(reinterpret_cast<const __m128i*>(h + 4));
+  const __m128i badc = _mm_shuffle_epi32(abcd, 0xB1), hgfe = _mm_shuffle_epi32(efgh, 0x1B);
+  __m128i abef = _mm_alignr_epi8(badc, hgfe, 8);
+  __m128i cdgh = _mm_blend_epi16(hgfe, badc, 0xF0);
+  for (std::size_t block = 0; block < count; ++block, p += 64) {
+    const __m128i abef_before = abef, cdgh_before = cdgh;
+    __m128i w[4];
+    for (int q = 0; q < 4; ++q) w[q] = _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16 * q)), big_endian);
+    for (int g = 0; g < 16; ++g) {  // rounds 4g .. 4g + 3 with words w[g % 4]
+      __m128i wk = _mm_add_epi32(w[g & 3], _mm_loadu_si128(reinterpret_cast<const __m128i*>(kRound + 4 * g)));
+      cdgh = _mm_sha256rnds2_epu32(cdgh, abef, wk);  // now the (A, B, E, F) after two rounds
+      wk = _mm_shuffle_epi32(wk, 0x0E);
+      abef = _mm_sha256rnds2_epu32(abef, cdgh, wk);  // and after four
+      if (g < 12) {  // words 4g + 16 .. 4g + 19 replace 4g .. 4g + 3
+        const __m128i partial = _mm_add_epi32(_mm_sha256msg1_epu32(w[g & 3], w[(g + 1) & 3]), _mm_alignr_epi8(w[(g + 3) & 3], w[(g + 2) & 3], 4));
+        w[g & 3] = _mm_sha256msg2_epu32(partial, w[(g + 3) & 3]);
+      }
+    }
+    abef = _mm_add_epi32(abef, abef_before);
+    cdgh = _mm_add_epi32(cdgh, cdgh_before);
+  }
+  const __m128i feba = _mm_shuffle_epi32(abef, 0x1B), dchg = _mm_shuffle_epi32(cdgh, 0xB1);
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(h), _mm_blend_epi16(feba, dchg, 0xF0));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(h + 4), _mm_alignr_epi8(dchg, feba, 8));
+}
+
+}  // namespace
+
+bool Sha256::ProcessorHasShaInstructions() {
+  static const bool has = [] {
+    unsigned a = 0, b = 0, c = 0, d = 0;
+    if (!__get_cpuid_count(7, 0, &a, &b, &c, &d)) return false;
+    const bool sha = (b >> 29) & 1;
+    unsigned a1 = 0, b1 = 0, c1 = 0, d1 = 0;
+    if (!__get_cpuid(1, &a1, &b1, &c1, &d1)) return false;
+    const bool ssse3 = (c1 >> 9) & 1, sse41 = (c1 >> 19) & 1;
+    return sha && ssse3 && sse41;
+  }();
+  return has;
+}
+
+Sha256::Sha256(bool sha_instructions)
+    : sha_instructions_(sha_instructions && ProcessorHasShaInstructions()),
+      h_{0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c, 0x1f83d9ab,
+         0x5be0cd19} {}
+
+void Sha256::Blocks(const std::uint8_t* p, std::size_t count) {
+  if (sha_instructions_) {
+    ShaBlocks(h_, p, count);
+    return;
+  }
+  for (std::size_t i = 0; i < count; ++i) PlainBlock(h_, p + 64 * i);
+}
+
 void Sha256::Update(const void* data, std::size_t size) {
   const auto* p = static_cast<const std::uint8_t*>(data);
   total_ += size;
-  while (size > 0) {
+  if (buf_len_ > 0) {  // the buffered part of a block first
     const std::size_t take = std::min<std::size_t>(64 - buf_len_, size);
     std::memcpy(buf_ + buf_len_, p, take);
     buf_len_ += take;
     p += take;
     size -= take;
-    if (buf_len_ == 64) {
-      Block(buf_);
-      buf_len_ = 0;
-    }
+    if (buf_len_ < 64) return;
+    Blocks(buf_, 1);
+    buf_len_ = 0;
   }
+  Blocks(p, size / 64);  // whole blocks straight from the input
+  p += size / 64 * 64;
+  size %= 64;
+  std::memcpy(buf_, p, size);
+  buf_len_ = size;
 }
 
 std::string Sha256::HexDigest() {

@@ -217,9 +217,9 @@ RenderScenesSummary RenderScenes(const RenderScenesOptions& o, const std::string
 
   const fs::path scene_dir = o.out / "test" / "000001";
   const std::string image_kind = o.grey ? "gray" : "rgb";
-  for (const std::string sub : {image_kind, std::string("depth"), std::string("mask_visib")}) EnsureDirectory(scene_dir / sub);
+  for (const std::string& sub : {image_kind, std::string("depth"), std::string("mask_visib")}) EnsureDirectory(scene_dir / sub);
   if (o.stereo) {
-    for (const std::string sub : {image_kind + "_right", std::string("depth_right"), std::string("mask_visib_right")}) EnsureDirectory(scene_dir / sub);
+    for (const std::string& sub : {image_kind + "_right", std::string("depth_right"), std::string("mask_visib_right")}) EnsureDirectory(scene_dir / sub);
   }
   EnsureDirectory(o.out / "models");
 

@@ -24,6 +24,40 @@ TEST(Sha256, IncrementalEqualsWhole) {
   EXPECT_EQ(h.HexDigest(), Sha256Hex(data));
 }
 
+TEST(Sha256, ShaInstructionsGiveThePlainDigestAtEveryLengthAndSplit) {
+  // Every length from 0 to 300 bytes (the padding's cases: short of, at and past a block's 56
+  // bytes) and a megabyte, fed whole and in uneven pieces, through the processor's SHA
+  // instructions (where it has them) and the plain code; and the FIPS vectors through both.
+  std::string data(1 << 20, '\0');
+  std::uint64_t x = 88172645463325252ull;
+  for (auto& c : data) {
+    x ^= x << 13;
+    x ^= x >> 7;
+    x ^= x << 17;
+    c = char(x);
+  }
+  auto digest = [](bool sha, std::string_view d, std::size_t piece) {
+    Sha256 h(sha);
+    for (std::size_t i = 0; i < d.size(); i += piece) h.Update(d.substr(i, piece));
+    return h.HexDigest();
+  };
+  for (std::size_t n = 0; n <= 300; ++n) {
+    const std::string_view d(data.data(), n);
+    const std::string plain = digest(false, d, std::max<std::size_t>(1, n));
+    EXPECT_EQ(digest(true, d, std::max<std::size_t>(1, n)), plain) << n << " bytes";
+    EXPECT_EQ(digest(true, d, 7), plain) << n << " bytes in pieces of 7";
+  }
+  for (std::size_t piece : {std::size_t(1) << 20, std::size_t(4099), std::size_t(64), std::size_t(1000)}) {
+    EXPECT_EQ(digest(true, data, piece), digest(false, data, std::size_t(1) << 20)) << "pieces of " << piece;
+  }
+  for (bool sha : {false, true}) {
+    Sha256 h(sha);
+    h.Update("abc");
+    EXPECT_EQ(h.HexDigest(), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  }
+  if (!Sha256::ProcessorHasShaInstructions()) std::printf("note: this processor has no SHA instructions; both digests came from the plain code\n");
+}
+
 TEST(Sha256, MissingFileNamesIt) {
   try {
     Sha256File("/nonexistent/file.bin");
