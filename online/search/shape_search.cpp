@@ -66,6 +66,7 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
         const Eigen::Vector3d eye = view.camera_from_object.inverse().translation();
         view.direction = eye.normalized().cast<float>();
         view.log_eye_distance = float(std::log(std::max(eye.norm(), 1e-9)));
+        view.features.reserve(std::size_t(pl.feature_offsets[v + 1] - pl.feature_offsets[v]));
         for (std::uint64_t i = pl.feature_offsets[v]; i < pl.feature_offsets[v + 1]; ++i) {
           const float* f = &pl.features[6 * i];
           Feature feature{float(f[0] - k.cx), float(f[1] - k.cy), f[2], std::cos(f[2]), std::sin(f[2]), Eigen::Vector3f(f[3], f[4], f[5])};
