@@ -69,7 +69,7 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
         view.features.reserve(std::size_t(pl.feature_offsets[v + 1] - pl.feature_offsets[v]));
         for (std::uint64_t i = pl.feature_offsets[v]; i < pl.feature_offsets[v + 1]; ++i) {
           const float* f = &pl.features[6 * i];
-          Feature feature{float(f[0] - k.cx), float(f[1] - k.cy), f[2], std::cos(f[2]), std::sin(f[2]), Eigen::Vector3f(f[3], f[4], f[5])};
+          Feature feature{float(f[0] - k.cx), float(f[1] - k.cy), f[2], Eigen::Vector3f(f[3], f[4], f[5])};
           view.radius_px = std::max(view.radius_px, std::hypot(feature.dx, feature.dy));
           view.features.push_back(feature);
         }
@@ -130,8 +130,8 @@ SearchModels::FeatureColumns SearchModels::Columns(const std::vector<Feature>& f
   for (std::size_t i = 0; i < features.size(); ++i) {
     c.dx[i] = features[i].dx;
     c.dy[i] = features[i].dy;
-    c.nx[i] = features[i].nx;
-    c.ny[i] = features[i].ny;
+    c.nx[i] = std::cos(features[i].angle);
+    c.ny[i] = std::sin(features[i].angle);
   }
   return c;
 }

@@ -79,7 +79,6 @@ class SearchModels {
   struct Feature {
     float dx, dy;        // level pixels, relative to the object centre's projection
     float angle;         // [0, pi)
-    float nx, ny;        // (cos, sin) of angle
     Eigen::Vector3f point_m;  // object frame
   };
   // Features as ScoreAt reads them, eight at a time: offsets and normals in separate arrays,
