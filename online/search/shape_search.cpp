@@ -56,8 +56,10 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
       Level l;
       l.level = pl.level;
       const CameraIntrinsics k = camera.AtLevel(pl.level);
-      for (std::size_t v = 0; v < pl.views(); ++v) {
-        View view;
+      // The views one by one in parallel (each its own, from the pack's arrays).
+      l.views.resize(pl.views());
+      tbb::parallel_for(std::size_t(0), pl.views(), [&](std::size_t v) {
+        View& view = l.views[v];
         Eigen::Matrix4d t;
         for (int r = 0; r < 4; ++r)
           for (int c = 0; c < 4; ++c) t(r, c) = pl.camera_from_object[16 * v + std::size_t(4 * r + c)];
@@ -76,8 +78,7 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
         // An even subset for the position search while tracking (all features score the result).
         view.columns = Columns(view.features);
         view.sparse = Columns(EvenSubset(view.features, kSparseFeatures));
-        l.views.push_back(std::move(view));
-      }
+      });
       m.levels.push_back(std::move(l));
     }
     for (auto& l : m.levels) {
