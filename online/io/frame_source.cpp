@@ -23,7 +23,7 @@ std::vector<fs::path> ImagesInFolder(const fs::path& dir) {
   return files;
 }
 
-FrameSource::FrameSource(const std::string& input) : input_(input) {
+FrameSource::FrameSource(const std::string& input, bool read_ahead) : input_(input), read_ahead_(read_ahead) {
   std::error_code ec;
   if (fs::is_directory(input, ec)) {
     files_ = ImagesInFolder(input);
@@ -40,30 +40,43 @@ FrameSource::FrameSource(const std::string& input) : input_(input) {
   }
 }
 
-bool FrameSource::Next(cv::Mat* frame, std::string* name, int* im_id) {
+FrameSource::Frame FrameSource::Read() {
+  Frame f;
   if (!files_.empty()) {
-    if (next_ >= files_.size()) return false;
+    if (next_ >= files_.size()) return f;
     const fs::path& p = files_[next_];
-    *frame = cv::imread(p.string(), cv::IMREAD_COLOR);
-    if (frame->empty()) throw InputError(p.string() + ": cannot be read as an image");
-    *name = p.string();
+    f.image = cv::imread(p.string(), cv::IMREAD_COLOR);
+    if (f.image.empty()) throw InputError(p.string() + ": cannot be read as an image");
+    f.name = p.string();
     const std::string stem = p.stem().string();
-    *im_id = !stem.empty() && stem.size() < 9 && std::all_of(stem.begin(), stem.end(), ::isdigit) ? std::stoi(stem) : int(next_);
+    f.im_id = !stem.empty() && stem.size() < 9 && std::all_of(stem.begin(), stem.end(), ::isdigit) ? std::stoi(stem) : int(next_);
     next_++;
-    return true;
+    f.ok = true;
+    return f;
   }
-  bool ok = false;
   try {
-    ok = capture_.read(*frame) && !frame->empty();
+    f.ok = capture_.read(f.image) && !f.image.empty();
   } catch (const cv::Exception&) {
-    ok = false;
+    f.ok = false;
   }
-  if (!ok) {
+  if (!f.ok) {
     stopped_ = device_;
-    return false;
+    return f;
   }
-  *name = input_ + "#" + std::to_string(next_);
-  *im_id = int(next_++);
+  f.name = input_ + "#" + std::to_string(next_);
+  f.im_id = int(next_++);
+  return f;
+}
+
+bool FrameSource::Next(cv::Mat* frame, std::string* name, int* im_id) {
+  // One read at a time, in order: the one in flight is taken (its error, if any, is thrown
+  // now, at its frame) before the next one starts.
+  Frame f = ahead_.valid() ? ahead_.get() : Read();
+  if (f.ok && read_ahead_ && !device_) ahead_ = std::async(std::launch::async, [this] { return Read(); });
+  if (!f.ok) return false;
+  *frame = std::move(f.image);
+  *name = std::move(f.name);
+  *im_id = f.im_id;
   return true;
 }
 

@@ -5,6 +5,7 @@
 #include <opencv2/videoio.hpp>
 
 #include <filesystem>
+#include <future>
 #include <string>
 #include <vector>
 
@@ -12,8 +13,11 @@ namespace protofind {
 
 class FrameSource {
  public:
-  // InputError naming `input` when it is none of the kinds above or cannot be opened.
-  explicit FrameSource(const std::string& input);
+  // InputError naming `input` when it is none of the kinds above or cannot be opened. With
+  // `read_ahead`, files, sequences and videos (not camera devices, whose next frame should be the
+  // latest) are read one frame ahead on a thread of their own, so that decoding the next frame
+  // overlaps the work on this one; the frames and errors come in the same order either way.
+  explicit FrameSource(const std::string& input, bool read_ahead = true);
   // The next frame (colour, 8-bit). False at the end of files, a video or a sequence; for a camera
   // device, false once it stops delivering (see stopped()). InputError for an unreadable file.
   bool Next(cv::Mat* frame, std::string* name, int* im_id);
@@ -23,11 +27,19 @@ class FrameSource {
   const std::string& input() const { return input_; }
 
  private:
+  struct Frame {
+    bool ok = false;
+    cv::Mat image;
+    std::string name;
+    int im_id = 0;
+  };
+  Frame Read();  // the next frame, here and now
   std::string input_;
   std::vector<std::filesystem::path> files_;
   cv::VideoCapture capture_;
   std::size_t next_ = 0;
-  bool device_ = false, stopped_ = false;
+  bool device_ = false, stopped_ = false, read_ahead_ = true;
+  std::future<Frame> ahead_;  // last: a read in flight ends before the source it reads goes
 };
 
 // The images of a folder, sorted by name.

@@ -121,13 +121,13 @@ TEST(StereoCalibration, GeneratedPairsGiveTheirBaselineAndRectifyOntoRows) {
   EXPECT_LT(median, 0.5);
   EXPECT_LT(worst, 0.5);
   // The same calibration as a ROS stereo pair of camera_info files reads the same.
-  auto ros = [&](const fs::path& path, const cv::Mat& k, const cv::Mat& d, const cv::Mat& r, const cv::Mat& p) {
+  auto ros = [&](const fs::path& path, const cv::Mat& camera_matrix, const cv::Mat& d, const cv::Mat& r, const cv::Mat& p) {
     auto list = [](const cv::Mat& m) {
       std::string out;
       for (int i = 0; i < int(m.total()); ++i) out += (i ? ", " : "") + std::to_string(m.at<double>(i));
       return out;
     };
-    const std::string text = "image_width: 640\nimage_height: 480\ncamera_name: head\ncamera_matrix: {rows: 3, cols: 3, data: [" + list(k) +
+    const std::string text = "image_width: 640\nimage_height: 480\ncamera_name: head\ncamera_matrix: {rows: 3, cols: 3, data: [" + list(camera_matrix) +
                              "]}\ndistortion_model: plumb_bob\ndistortion_coefficients: {rows: 1, cols: 5, data: [" + list(d) +
                              "]}\nrectification_matrix: {rows: 3, cols: 3, data: [" + list(r) + "]}\nprojection_matrix: {rows: 3, cols: 4, data: [" + list(p) + "]}\n";
     WriteFileAtomic(path, text);
