@@ -289,6 +289,7 @@ int Run(const Options& o) {
   double total_time = 0;
   std::vector<PackTrack> tracks(packs.size());
   bool camera_stopped = false;
+  std::future<void> overlay_written;  // the last frame's picture, while the next one is matched
   while (!StopRequested().load()) {
     if (!frames.Next(&frame, &name, &im_id)) {
       camera_stopped = frames.stopped();
@@ -559,10 +560,15 @@ int Run(const Options& o) {
               << "\n";
     std::cout.flush();
     if (!overlay.empty()) {
-      std::vector<uchar> png;
-      cv::imencode(".png", overlay, png);
+      // Encoded and written on a thread of its own while the next frame is matched; the previous
+      // frame's picture (and its error, if any) first.
+      if (overlay_written.valid()) overlay_written.get();
       const fs::path out = o.overlay / (fs::path(name).stem().string() + "_overlay.png");
-      WriteFileAtomic(out, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+      overlay_written = std::async(std::launch::async, [out, picture = std::move(overlay)] {
+        std::vector<uchar> png;
+        cv::imencode(".png", picture, png);
+        WriteFileAtomic(out, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+      });
     }
     PF_LOG_INFO("{}: {} detections in {:.3f} s", name, found.size(), seconds);
     // Tracking: each pack's chosen objects of this frame narrow its search in the next.
@@ -583,6 +589,7 @@ int Run(const Options& o) {
     }
     frame_index++;
   }
+  if (overlay_written.valid()) overlay_written.get();
   const bool interrupted = StopRequested().load();
   if (frame_index == 0 && !interrupted) throw InputError(o.input + ": no frame could be read");
   if (!o.bop.empty()) {
