@@ -165,6 +165,10 @@ TEST(MatchOnline, BadInputGivesClearMessages) {
   expect(d.Args(pack, calib, (d.dir / "frames").string()), 3, "000000.png");
   expect(d.Args(pack, calib, (d.dir / "nothing_here").string()), 3, "nothing_here");
   expect(d.Args(pack, calib, image) + " --min-score 2", 2, "min-score");
+  // An overlay picture that cannot be put in place (a folder of its name is in the way): it is
+  // written while the next frame is matched, and its error still ends the run, naming it.
+  fs::create_directories(d.dir / "blocked/000000_overlay.png");
+  expect(d.Args(pack, calib, image) + " --overlay " + (d.dir / "blocked").string(), 4, "000000_overlay.png");
 }
 
 TEST(MatchOnline, StereoPairGivesTheObjectsTrueSize) {
