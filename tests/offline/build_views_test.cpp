@@ -220,10 +220,12 @@ TEST(BuildViews, CommandLineErrorsAndSigterm) {
   EXPECT_FALSE(fs::exists(out));
 
   // SIGTERM (as Slurm sends at a time limit) on a build that would take long: exit code 7,
-  // no pack, the finished units kept; the same command then finishes it.
+  // no pack, the finished units kept; the same command then finishes it. The signal goes as soon
+  // as the first unit is on disk (a fixed delay raced the build as it got faster).
   const std::string big = "build-views --models " + in + " --pose-range " + range + " --out " + out +
                           " --finest-level 1 --pixel-step 1.5 --max-views-per-level 100000 --block-views 32 --threads ";
-  r = testing::RunCommand("timeout --preserve-status -s TERM 1 " + pf + " --log-level warn " + big + "1");
+  r = testing::RunCommand("(" + pf + " --log-level warn " + big + "1 & p=$!; for i in $(seq 1 1000); do ls " + out +
+                          ".parts/units/*.unit >/dev/null 2>&1 && break; sleep 0.01; done; kill -TERM $p; wait $p)");
   EXPECT_EQ(r.exit_code, 7) << r.output;
   EXPECT_NE(r.output.find("resume"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out));
