@@ -77,7 +77,7 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
         }
         // An even subset for the position search while tracking (all features score the result).
         view.columns = Columns(view.features);
-        view.sparse = Columns(EvenSubset(view.features, kSparseFeatures));
+        if (view.features.size() > kSparseFeatures) view.sparse = Columns(EvenSubset(view.features, kSparseFeatures));
       });
       m.levels.push_back(std::move(l));
     }
@@ -617,7 +617,7 @@ Candidate Track(const SearchModels::Model& m, const CameraIntrinsics& camera, co
       if (allowed && !(*allowed)[std::size_t(li)][std::size_t(v)]) continue;
       const auto& view = level.views[std::size_t(v)];
       const double step = 1.0 / std::max(2.0f, view.radius_px);
-      ClimbNearbyRolls(view.sparse, g, k, x0, y0, c.r, step, 1.0, o, roll_lo, roll_hi, [&](Candidate p) {
+      ClimbNearbyRolls(view.Sparse(), g, k, x0, y0, c.r, step, 1.0, o, roll_lo, roll_hi, [&](Candidate p) {
         p.view = v;
         if (p.score > best.score) best = p;
       });
@@ -670,7 +670,7 @@ Candidate BestRelative(const SearchModels::Model& m, const CameraIntrinsics& cam
     if (allowed && !(*allowed)[std::size_t(v)]) return;
     const auto& view = level.views[std::size_t(v)];
     const double step = 1.0 / std::max(2.0f, view.radius_px);
-    ClimbNearbyRolls(view.sparse, g, k, c.x, c.y, c.r, step, 1.0, o, roll_lo, roll_hi, [&](Candidate p) {
+    ClimbNearbyRolls(view.Sparse(), g, k, c.x, c.y, c.r, step, 1.0, o, roll_lo, roll_hi, [&](Candidate p) {
       p.view = v;
       p.score = ScoreAt(view.columns, g, k, p.x, p.y, p.r, 1.0, 0.0, 0.0);
       if (p.score > best_of[i].score) best_of[i] = p;
@@ -699,7 +699,7 @@ Candidate PlaceBelowFinest(const SearchModels::Model& m, const CameraIntrinsics&
     const double step = 1.0 / std::max(2.0, view.radius_px * scale);
     Candidate best = c;
     best.score = -1;
-    ClimbNearbyRolls(view.sparse, g, k, x0, y0, c.r, step, scale, o, roll_lo, roll_hi, [&](Candidate p) {
+    ClimbNearbyRolls(view.Sparse(), g, k, x0, y0, c.r, step, scale, o, roll_lo, roll_hi, [&](Candidate p) {
       p.view = c.view;
       if (p.score > best.score) best = p;
     });

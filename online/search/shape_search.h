@@ -96,7 +96,10 @@ class SearchModels {
     float log_eye_distance = 0;                            // log of that distance in metres
     std::vector<Feature> features;
     FeatureColumns columns;  // of features
-    FeatureColumns sparse;   // of an even subset of at most 320, for the position search
+    // An even subset of at most 320 of them for the position search: Sparse(); stored only for
+    // views with more (otherwise the subset is all of them, `columns`).
+    FeatureColumns sparse;
+    const FeatureColumns& Sparse() const { return sparse.dx.empty() ? columns : sparse; }
     std::vector<int> children;  // on the next finer stored level
     float radius_px = 0;        // largest feature offset
     // The object centre the view looks at, object frame.
