@@ -54,22 +54,24 @@ cv::Ptr<cv::linemod::Detector> MakeLineModDetector(const SearchModels& models, s
   for (const auto& v : views) {
     // 63 features spread over the view's list, on each pyramid level (coordinates halved).
     std::vector<cv::linemod::Template> templates(static_cast<std::size_t>(levels));
-    const auto spread = EvenSubset(v.features, 63);
+    const auto& c = v.columns;  // offsets
+    const std::size_t n = v.features.size(), keep = std::min<std::size_t>(n, 63);
     int min_x = 1 << 30, min_y = 1 << 30;
-    for (const auto& f : v.features) {
-      min_x = std::min(min_x, int(std::floor(f.dx)));
-      min_y = std::min(min_y, int(std::floor(f.dy)));
+    for (std::size_t i = 0; i < n; ++i) {
+      min_x = std::min(min_x, int(std::floor(c.dx[i])));
+      min_y = std::min(min_y, int(std::floor(c.dy[i])));
     }
     for (int l = 0; l < levels; ++l) {
       auto& t = templates[std::size_t(l)];
       t.pyramid_level = l;
       int max_x = 0, max_y = 0;
       std::map<std::pair<int, int>, bool> used;
-      for (const auto& f : spread) {
-        const int x = int(std::floor((f.dx - min_x) / (1 << l))), y = int(std::floor((f.dy - min_y) / (1 << l)));
+      for (std::size_t j = 0; j < keep; ++j) {
+        const std::size_t i = j * n / keep;  // as EvenSubset spreads them
+        const int x = int(std::floor((c.dx[i] - min_x) / (1 << l))), y = int(std::floor((c.dy[i] - min_y) / (1 << l)));
         if (used[{x, y}]) continue;
         used[{x, y}] = true;
-        const int label = int(f.angle * 180 / M_PI / 22.5) & 7;
+        const int label = int(v.features[i].angle * 180 / M_PI / 22.5) & 7;
         t.features.emplace_back(x, y, label);
         max_x = std::max(max_x, x);
         max_y = std::max(max_y, y);

@@ -68,16 +68,19 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
         const Eigen::Vector3d eye = view.camera_from_object.inverse().translation();
         view.direction = eye.normalized().cast<float>();
         view.log_eye_distance = float(std::log(std::max(eye.norm(), 1e-9)));
-        view.features.reserve(std::size_t(pl.feature_offsets[v + 1] - pl.feature_offsets[v]));
-        for (std::uint64_t i = pl.feature_offsets[v]; i < pl.feature_offsets[v + 1]; ++i) {
-          const float* f = &pl.features[6 * i];
-          Feature feature{float(f[0] - k.cx), float(f[1] - k.cy), f[2], Eigen::Vector3f(f[3], f[4], f[5])};
-          view.radius_px = std::max(view.radius_px, std::hypot(feature.dx, feature.dy));
-          view.features.push_back(feature);
+        const std::size_t n = std::size_t(pl.feature_offsets[v + 1] - pl.feature_offsets[v]);
+        std::vector<float> dx(n), dy(n);
+        view.features.reserve(n);
+        for (std::size_t j = 0; j < n; ++j) {
+          const float* f = &pl.features[6 * (pl.feature_offsets[v] + j)];
+          dx[j] = float(f[0] - k.cx);
+          dy[j] = float(f[1] - k.cy);
+          view.radius_px = std::max(view.radius_px, std::hypot(dx[j], dy[j]));
+          view.features.push_back({f[2], Eigen::Vector3f(f[3], f[4], f[5])});
         }
         // An even subset for the position search while tracking (all features score the result).
-        view.columns = Columns(view.features);
-        if (view.features.size() > kSparseFeatures) view.sparse = Columns(EvenSubset(view.features, kSparseFeatures));
+        view.columns = Columns(dx, dy, view.features, n);
+        if (n > kSparseFeatures) view.sparse = Columns(dx, dy, view.features, kSparseFeatures);
       });
       m.levels.push_back(std::move(l));
     }
@@ -120,19 +123,22 @@ Eigen::Matrix3d PlacementRotation(const CameraIntrinsics& k, double x, double y,
   return towards * roll;
 }
 
-SearchModels::FeatureColumns SearchModels::Columns(const std::vector<Feature>& features) {
+SearchModels::FeatureColumns SearchModels::Columns(const std::vector<float>& dx, const std::vector<float>& dy, const std::vector<Feature>& features,
+                                                   std::size_t count) {
+  const std::size_t n = features.size(), keep = std::min(n, count);
   FeatureColumns c;
-  c.count = features.size();
-  const std::size_t padded = (features.size() + kScoreLanes - 1) / kScoreLanes * kScoreLanes;
+  c.count = keep;
+  const std::size_t padded = (keep + kScoreLanes - 1) / kScoreLanes * kScoreLanes;
   c.dx.assign(padded, 0.f);
   c.dy.assign(padded, 0.f);
   c.nx.assign(padded, 0.f);
   c.ny.assign(padded, 0.f);
-  for (std::size_t i = 0; i < features.size(); ++i) {
-    c.dx[i] = features[i].dx;
-    c.dy[i] = features[i].dy;
-    c.nx[i] = std::cos(features[i].angle);
-    c.ny[i] = std::sin(features[i].angle);
+  for (std::size_t j = 0; j < keep; ++j) {
+    const std::size_t i = j * n / keep;  // EvenSubset's choice
+    c.dx[j] = dx[i];
+    c.dy[j] = dy[i];
+    c.nx[j] = std::cos(features[i].angle);
+    c.ny[j] = std::sin(features[i].angle);
   }
   return c;
 }
@@ -467,8 +473,8 @@ void PlaceOnTop(const SearchModels::View& view, double r, std::vector<Placed>* p
   const double c = std::cos(r), s = std::sin(r);
   placed->resize(view.features.size());
   for (std::size_t i = 0; i < view.features.size(); ++i) {
-    const auto& f = view.features[i];
-    (*placed)[i] = {OrientationBin(f.angle + r), RoundHalfAway(c * f.dx - s * f.dy), RoundHalfAway(s * f.dx + c * f.dy)};
+    const float dx = view.columns.dx[i], dy = view.columns.dy[i];
+    (*placed)[i] = {OrientationBin(view.features[i].angle + r), RoundHalfAway(c * dx - s * dy), RoundHalfAway(s * dx + c * dy)};
   }
 }
 
@@ -1009,8 +1015,8 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       match.camera_from_object = turn * view.camera_from_object;
       const double scale = std::pow(2.0, m.levels.front().level);
       double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
-      for (const auto& f : view.features) {
-        const Eigen::Vector2d u = PlaceFeature(k, turn.linear(), f, scale);
+      for (std::size_t i = 0; i < view.features.size(); ++i) {
+        const Eigen::Vector2d u = PlaceFeature(k, turn.linear(), view.columns.dx[i], view.columns.dy[i], scale);
         const double px = u.x(), py = u.y();
         x0 = std::min(x0, px);
         y0 = std::min(y0, py);

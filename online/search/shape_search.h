@@ -76,19 +76,23 @@ class SearchModels {
  public:
   // InputError when the pack's content does not make sense for searching.
   explicit SearchModels(const ViewPack& pack, const std::string& where);
+  // A view's feature: its edge direction and 3D point; its offset in the image is in the view's
+  // columns (dx, dy at the same index).
   struct Feature {
-    float dx, dy;        // level pixels, relative to the object centre's projection
     float angle;         // [0, pi)
     Eigen::Vector3f point_m;  // object frame
   };
-  // Features as ScoreAt reads them, eight at a time: offsets and normals in separate arrays,
-  // padded to a multiple of kScoreLanes with features of zero normal (which add nothing).
+  // Features as ScoreAt reads them, eight at a time: offsets (level pixels, relative to the object
+  // centre's projection) and normals in separate arrays, padded to a multiple of kScoreLanes with
+  // features of zero normal (which add nothing).
   struct FeatureColumns {
     std::vector<float> dx, dy, nx, ny;
     std::size_t count = 0;  // the real ones
   };
   static constexpr std::size_t kScoreLanes = 8;
-  static FeatureColumns Columns(const std::vector<Feature>& features);
+  // The columns of EvenSubset's choice of at most `count` of `features`, whose offsets are `dx`
+  // and `dy` (one per feature).
+  static FeatureColumns Columns(const std::vector<float>& dx, const std::vector<float>& dy, const std::vector<Feature>& features, std::size_t count);
   struct View {
     Eigen::Isometry3d camera_from_object;  // looking at the object centre, roll 0
     double distance_m = 0;
@@ -156,9 +160,9 @@ inline double BoxIoU(const cv::Rect2d& a, const cv::Rect2d& b) {
   return uni > 0 ? inter / uni : 0.0;
 }
 
-// Where a view's feature lands under a placement rotation (feature offsets times `scale`).
-inline Eigen::Vector2d PlaceFeature(const CameraIntrinsics& k, const Eigen::Matrix3d& placement, const SearchModels::Feature& f, double scale) {
-  return k.Project(placement * Eigen::Vector3d(scale * f.dx / k.fx, scale * f.dy / k.fy, 1.0));
+// Where a view's feature at offset (dx, dy) lands under a placement rotation (offsets times `scale`).
+inline Eigen::Vector2d PlaceFeature(const CameraIntrinsics& k, const Eigen::Matrix3d& placement, float dx, float dy, double scale) {
+  return k.Project(placement * Eigen::Vector3d(scale * dx / k.fx, scale * dy / k.fy, 1.0));
 }
 
 // Steger's score of a view's features placed with their centre at (x, y) and rotation r on one
