@@ -67,7 +67,7 @@ cv::Ptr<cv::linemod::Detector> MakeLineModDetector(const SearchModels& models, s
       int max_x = 0, max_y = 0;
       std::map<std::pair<int, int>, bool> used;
       for (std::size_t j = 0; j < keep; ++j) {
-        const std::size_t i = j * n / keep;  // as EvenSubset spreads them
+        const std::size_t i = EvenSubsetIndex(j, n, keep);
         const int x = int(std::floor((c.dx[i] - min_x) / (1 << l))), y = int(std::floor((c.dy[i] - min_y) / (1 << l)));
         if (used[{x, y}]) continue;
         used[{x, y}] = true;

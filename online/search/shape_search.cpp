@@ -79,8 +79,8 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
           view.features.push_back({f[2], Eigen::Vector3f(f[3], f[4], f[5])});
         }
         // An even subset for the position search while tracking (all features score the result).
-        view.columns = Columns(dx, dy, view.features, n);
-        if (n > kSparseFeatures) view.sparse = Columns(dx, dy, view.features, kSparseFeatures);
+        view.columns = Columns(dx, dy, view.features);
+        if (n > kSparseFeatures) view.sparse = EvenColumns(view.columns, kSparseFeatures);
       });
       m.levels.push_back(std::move(l));
     }
@@ -123,22 +123,37 @@ Eigen::Matrix3d PlacementRotation(const CameraIntrinsics& k, double x, double y,
   return towards * roll;
 }
 
-SearchModels::FeatureColumns SearchModels::Columns(const std::vector<float>& dx, const std::vector<float>& dy, const std::vector<Feature>& features,
-                                                   std::size_t count) {
-  const std::size_t n = features.size(), keep = std::min(n, count);
+SearchModels::FeatureColumns SearchModels::Columns(const std::vector<float>& dx, const std::vector<float>& dy, const std::vector<Feature>& features) {
   FeatureColumns c;
-  c.count = keep;
-  const std::size_t padded = (keep + kScoreLanes - 1) / kScoreLanes * kScoreLanes;
+  c.count = features.size();
+  const std::size_t padded = (c.count + kScoreLanes - 1) / kScoreLanes * kScoreLanes;
   c.dx.assign(padded, 0.f);
   c.dy.assign(padded, 0.f);
   c.nx.assign(padded, 0.f);
   c.ny.assign(padded, 0.f);
-  for (std::size_t j = 0; j < keep; ++j) {
-    const std::size_t i = j * n / keep;  // EvenSubset's choice
-    c.dx[j] = dx[i];
-    c.dy[j] = dy[i];
-    c.nx[j] = std::cos(features[i].angle);
-    c.ny[j] = std::sin(features[i].angle);
+  for (std::size_t i = 0; i < c.count; ++i) {
+    c.dx[i] = dx[i];
+    c.dy[i] = dy[i];
+    c.nx[i] = std::cos(features[i].angle);
+    c.ny[i] = std::sin(features[i].angle);
+  }
+  return c;
+}
+
+SearchModels::FeatureColumns SearchModels::EvenColumns(const FeatureColumns& all, std::size_t count) {
+  FeatureColumns c;
+  c.count = std::min(all.count, count);
+  const std::size_t padded = (c.count + kScoreLanes - 1) / kScoreLanes * kScoreLanes;
+  c.dx.assign(padded, 0.f);
+  c.dy.assign(padded, 0.f);
+  c.nx.assign(padded, 0.f);
+  c.ny.assign(padded, 0.f);
+  for (std::size_t j = 0; j < c.count; ++j) {
+    const std::size_t i = EvenSubsetIndex(j, all.count, c.count);
+    c.dx[j] = all.dx[i];
+    c.dy[j] = all.dy[i];
+    c.nx[j] = all.nx[i];
+    c.ny[j] = all.ny[i];
   }
   return c;
 }
@@ -270,28 +285,25 @@ __attribute__((target("avx2"))) double ScoreAvx2(const SearchModels::FeatureColu
   return LaneSum(lanes) / double(n);
 }
 
-// ScoreAt at a placement already set up (PlacementSetup), which several views can share.
-double ScoreWith(const SearchModels::FeatureColumns& features, ScoreSetup q, double min_score, double greediness) {
+// ScoreAt at a placement already set up (PlacementSetup), which several views can share; with
+// AVX2 where the processor has it and `simd` is true.
+double ScoreWith(const SearchModels::FeatureColumns& features, ScoreSetup q, double min_score, double greediness, bool simd = true) {
   if (features.count == 0) return 0;
   static const bool avx2 = __builtin_cpu_supports("avx2");
   SetTermination(&q, double(features.count), min_score, greediness);
-  return avx2 ? ScoreAvx2(features, q) : ScorePlain(features, q);
+  return simd && avx2 ? ScoreAvx2(features, q) : ScorePlain(features, q);
 }
 
 }  // namespace
 
 double ScoreAt(const SearchModels::FeatureColumns& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y, double r,
                double scale, double min_score, double greediness) {
-  if (features.count == 0) return 0;
   return ScoreWith(features, PlacementSetup(level, k, x, y, r, scale), min_score, greediness);
 }
 
 double ScoreAtWithoutSimd(const SearchModels::FeatureColumns& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y,
                           double r, double scale, double min_score, double greediness) {
-  if (features.count == 0) return 0;
-  ScoreSetup q = PlacementSetup(level, k, x, y, r, scale);
-  SetTermination(&q, double(features.count), min_score, greediness);
-  return ScorePlain(features, q);
+  return ScoreWith(features, PlacementSetup(level, k, x, y, r, scale), min_score, greediness, false);
 }
 
 namespace {

@@ -90,9 +90,10 @@ class SearchModels {
     std::size_t count = 0;  // the real ones
   };
   static constexpr std::size_t kScoreLanes = 8;
-  // The columns of EvenSubset's choice of at most `count` of `features`, whose offsets are `dx`
-  // and `dy` (one per feature).
-  static FeatureColumns Columns(const std::vector<float>& dx, const std::vector<float>& dy, const std::vector<Feature>& features, std::size_t count);
+  // The columns of `features`, whose offsets are `dx` and `dy` (one per feature).
+  static FeatureColumns Columns(const std::vector<float>& dx, const std::vector<float>& dy, const std::vector<Feature>& features);
+  // The columns of EvenSubset's choice of at most `count` of the features `all` holds.
+  static FeatureColumns EvenColumns(const FeatureColumns& all, std::size_t count);
   struct View {
     Eigen::Isometry3d camera_from_object;  // looking at the object centre, roll 0
     double distance_m = 0;
@@ -143,13 +144,16 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
 // rolls it by r (camera `k` of the level the pixel is on).
 Eigen::Matrix3d PlacementRotation(const CameraIntrinsics& k, double x, double y, double r);
 
+// Of `n` elements, the index of the j-th of `keep` evenly spread over them (j < keep <= n).
+inline std::size_t EvenSubsetIndex(std::size_t j, std::size_t n, std::size_t keep) { return j * n / keep; }
+
 // At most `count` elements of `all`, evenly spread over it, in order.
 template <class T>
 std::vector<T> EvenSubset(const std::vector<T>& all, std::size_t count) {
   const std::size_t n = all.size(), keep = std::min(n, count);
   std::vector<T> out;
   out.reserve(keep);
-  for (std::size_t i = 0; i < keep; ++i) out.push_back(all[i * n / keep]);
+  for (std::size_t i = 0; i < keep; ++i) out.push_back(all[EvenSubsetIndex(i, n, keep)]);
   return out;
 }
 
