@@ -123,14 +123,24 @@ Eigen::Matrix3d PlacementRotation(const CameraIntrinsics& k, double x, double y,
   return towards * roll;
 }
 
-SearchModels::FeatureColumns SearchModels::Columns(const std::vector<float>& dx, const std::vector<float>& dy, const std::vector<Feature>& features) {
-  FeatureColumns c;
-  c.count = features.size();
-  const std::size_t padded = (c.count + kScoreLanes - 1) / kScoreLanes * kScoreLanes;
+namespace {
+
+// Columns for `count` features, all zero, padded to a multiple of kScoreLanes.
+SearchModels::FeatureColumns ZeroColumns(std::size_t count) {
+  SearchModels::FeatureColumns c;
+  c.count = count;
+  const std::size_t padded = (count + SearchModels::kScoreLanes - 1) / SearchModels::kScoreLanes * SearchModels::kScoreLanes;
   c.dx.assign(padded, 0.f);
   c.dy.assign(padded, 0.f);
   c.nx.assign(padded, 0.f);
   c.ny.assign(padded, 0.f);
+  return c;
+}
+
+}  // namespace
+
+SearchModels::FeatureColumns SearchModels::Columns(const std::vector<float>& dx, const std::vector<float>& dy, const std::vector<Feature>& features) {
+  FeatureColumns c = ZeroColumns(features.size());
   for (std::size_t i = 0; i < c.count; ++i) {
     c.dx[i] = dx[i];
     c.dy[i] = dy[i];
@@ -141,13 +151,7 @@ SearchModels::FeatureColumns SearchModels::Columns(const std::vector<float>& dx,
 }
 
 SearchModels::FeatureColumns SearchModels::EvenColumns(const FeatureColumns& all, std::size_t count) {
-  FeatureColumns c;
-  c.count = std::min(all.count, count);
-  const std::size_t padded = (c.count + kScoreLanes - 1) / kScoreLanes * kScoreLanes;
-  c.dx.assign(padded, 0.f);
-  c.dy.assign(padded, 0.f);
-  c.nx.assign(padded, 0.f);
-  c.ny.assign(padded, 0.f);
+  FeatureColumns c = ZeroColumns(std::min(all.count, count));
   for (std::size_t j = 0; j < c.count; ++j) {
     const std::size_t i = EvenSubsetIndex(j, all.count, c.count);
     c.dx[j] = all.dx[i];
