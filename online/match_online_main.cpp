@@ -6,16 +6,20 @@
 #include <opencv2/videoio.hpp>
 
 #include <malloc.h>
+#include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_pipeline.h>
 
 #include <algorithm>
 #include <map>
 #include <optional>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <filesystem>
 #include <future>
 #include <iostream>
+#include <memory>
 
 #include "common/cli.h"
 #include "common/error.h"
@@ -59,6 +63,7 @@ struct Options {
   double min_refined_score = 0.6;
   bool track = false;
   bool side_by_side = false;
+  int frames_in_flight = 0;  // 0: FramesInFlight's choice
 };
 
 // Row-major 3x3, as the JSON lines carry rotations.
@@ -87,6 +92,7 @@ nlohmann::json RunRecord(const Options& o) {
                   {"refine", o.refine},
                   {"up_turns", o.up_turns},
                   {"track", o.track},
+                  {"frames_in_flight", o.frames_in_flight},
                   {"side_by_side", o.side_by_side},
                   {"scene_id", o.scene_id},
                   {"obj_ids", o.obj_ids},
@@ -105,6 +111,35 @@ struct Found {
   std::optional<RefinedPose> right_mono;
   bool tracked = false;  // found by the narrowed (tracking) search
 };
+
+// A frame on its way through match-online's loop: read and checked, matched, written.
+struct FrameJob {
+  int index = 0;
+  cv::Mat frame, right_frame;  // right_frame: empty without a stereo pair; both rectified with one
+  std::string name;
+  int im_id = 0;
+  std::vector<Found> found;
+  double seconds = 0;  // matching it, from the pyramid to the last refinement (with the other frames in flight)
+  int narrowed = 0, fallbacks = 0;
+  std::exception_ptr error;  // reading, checking or matching it failed: thrown when its turn to be written comes
+};
+
+// UsageError for a --frames-in-flight that cannot be.
+void CheckFramesInFlight(const Options& o) {
+  if (o.frames_in_flight < 0) throw UsageError("--frames-in-flight: " + std::to_string(o.frames_in_flight) + " is negative");
+  if (o.track && o.frames_in_flight > 1) {
+    throw UsageError("--frames-in-flight " + std::to_string(o.frames_in_flight) + " with --track: each frame's search is narrowed by the last "
+                     "frame's objects, so one frame at a time");
+  }
+}
+// How many frames are matched at once. --frames-in-flight, or by default two when there are
+// threads to share and frames to read ahead (files, folders, sequences, videos), one for a camera
+// device (its next frame should be the latest) and with --track (each frame's search needs the
+// last frame's objects).
+int FramesInFlight(const Options& o, bool device, std::size_t threads) {
+  if (o.frames_in_flight > 0) return o.frames_in_flight;
+  return o.track || device || threads < 2 ? 1 : 2;
+}
 
 // What tracking keeps of a pack between frames: its chosen objects' last matches.
 struct PackTrack {
@@ -233,6 +268,7 @@ int Run(const Options& o) {
   // SIGINT / SIGTERM end the frame loop after the frame in progress.
   const StopSignals stop_signals;
   o.search.Check();
+  CheckFramesInFlight(o);
   const auto limit = LimitThreads(o.threads);
   // The run's record (the inputs' hashes) while the packs are read.
   std::future<nlohmann::json> record = std::async(std::launch::async, [&o] { return RunRecord(o); });
@@ -263,6 +299,7 @@ int Run(const Options& o) {
   }
   if (o.search.levels > 0) gp.levels = o.search.levels;
   FrameSource frames(o.input);
+  const int in_flight = FramesInFlight(o, frames.is_device(), tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
   std::unique_ptr<FrameSource> right_frames;
   if (o.side_by_side && (!o.right.empty() || o.stereo_calib.empty())) throw UsageError("--side-by-side needs --stereo-calib and no --right");
   if (!o.right.empty()) {
@@ -273,15 +310,12 @@ int Run(const Options& o) {
   if (units_per_metre == 0) throw UsageError("--calib-units: '" + o.calib_units + "' is not m, cm or mm");
   std::optional<StereoCalibration> stereo;
   std::optional<StereoRectifier> rectifier;
-  cv::Mat right_frame;
-  cv::Mat frame;
-  std::string name;
-  int im_id = 0;
   std::optional<CameraCalibration> calib;
   std::vector<Detection> bop;
   nlohmann::json made_with;  // RunRecord, once the first frame and the calibration are read
   if (!o.overlay.empty()) EnsureDirectory(o.overlay);
-  int frame_index = 0;
+  int frame_index = 0;  // frames written
+  int frames_read = 0;
   SearchOptions search = o.search;
   search.roll_min_rad = o.roll_min_deg * M_PI / 180;
   search.roll_max_rad = o.roll_max_deg * M_PI / 180;
@@ -290,10 +324,18 @@ int Run(const Options& o) {
   std::vector<PackTrack> tracks(packs.size());
   bool camera_stopped = false;
   std::future<void> overlay_written;  // the last frame's picture, while the next one is matched
-  while (!StopRequested().load()) {
+  // Each frame is read and checked in order, matched (up to `in_flight` frames at once, sharing
+  // the threads: one frame's serial steps leave the threads idle that the next one's use), then
+  // written in order. Every frame is matched on its own (but with --track), so the detections
+  // are the same whatever the number in flight.
+  auto read = [&](FrameJob* job) {
+    cv::Mat& frame = job->frame;
+    cv::Mat& right_frame = job->right_frame;
+    std::string& name = job->name;
+    int& im_id = job->im_id;
     if (!frames.Next(&frame, &name, &im_id)) {
       camera_stopped = frames.stopped();
-      break;
+      return false;
     }
     if (o.side_by_side) {
       if (frame.cols % 2) throw InputError(name + ": a side-by-side stereo frame must have an even width, not " + std::to_string(frame.cols));
@@ -305,7 +347,7 @@ int Run(const Options& o) {
       if (!right_frames->Next(&right_frame, &right_name, &right_id)) {
         if (right_frames->stopped()) {
           camera_stopped = true;
-          break;
+          return false;
         }
         throw InputError(o.right + ": fewer right frames than left ones");
       }
@@ -340,6 +382,15 @@ int Run(const Options& o) {
       throw InputError(name + ": the frame is " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) + ", the calibration " +
                        std::to_string(calib->camera.width) + "x" + std::to_string(calib->camera.height));
     }
+    return true;
+  };
+  auto match = [&](FrameJob* job) {
+    const cv::Mat& frame = job->frame;
+    const cv::Mat& right_frame = job->right_frame;
+    std::vector<Found>& found = job->found;
+    double& seconds = job->seconds;
+    int& narrowed = job->narrowed;
+    int& fallbacks = job->fallbacks;
     const auto start = std::chrono::steady_clock::now();
     const auto pyramid = BuildGradientPyramid(frame, gp);
     StereoFrame stereo_frame;
@@ -433,8 +484,6 @@ int Run(const Options& o) {
       }
       return out;
     };
-    std::vector<Found> found;
-    int narrowed = 0, fallbacks = 0;
     for (std::size_t pi = 0; pi < packs.size(); ++pi) {
       std::vector<Found> f;
       if (o.track && tracks[pi].valid) {
@@ -445,7 +494,15 @@ int Run(const Options& o) {
       if (f.empty()) f = match_pack(pi, search, false);
       for (auto& x : f) found.push_back(std::move(x));
     }
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  auto write = [&](FrameJob& job) {
+    const cv::Mat& frame = job.frame;
+    const std::string& name = job.name;
+    const int im_id = job.im_id;
+    const std::vector<Found>& found = job.found;
+    const double seconds = job.seconds;
+    const int narrowed = job.narrowed, fallbacks = job.fallbacks;
     total_time += seconds;
     cv::Mat overlay = o.overlay.empty() ? cv::Mat() : frame.clone();
     for (std::size_t fi = 0; fi < found.size(); ++fi) {
@@ -460,7 +517,7 @@ int Run(const Options& o) {
       const Eigen::Vector3d t = rp.camera_from_object.translation();
       std::vector<double> covariance(rp.covariance.data(), rp.covariance.data() + 36);
       nlohmann::json line = {{"type", "detection"},
-                             {"frame", frame_index},
+                             {"frame", job.index},
                              {"source", name},
                              {"scene_id", o.scene_id},
                              {"im_id", im_id},
@@ -553,7 +610,7 @@ int Run(const Options& o) {
     }
     nlohmann::json support = nlohmann::json::object();
     for (const auto& [model, ok] : belief.model_supports) support[model_names[std::size_t(model)]] = ok;
-    std::cout << nlohmann::json({{"type", "frame"}, {"frame", frame_index}, {"source", name}, {"im_id", im_id}, {"detections", found.size()},
+    std::cout << nlohmann::json({{"type", "frame"}, {"frame", job.index}, {"source", name}, {"im_id", im_id}, {"detections", found.size()},
                                  {"hypotheses", hyps}, {"model_supports", support}, {"time_s", seconds},
                                  {"tracking", {{"narrowed_packs", narrowed}, {"fallbacks", fallbacks}}}})
                      .dump()
@@ -588,7 +645,48 @@ int Run(const Options& o) {
       }
     }
     frame_index++;
-  }
+  };
+  // The three stages of the loop. A frame that cannot be read or checked (or matched) carries
+  // its error to its turn to be written, so that the frames before it are written first.
+  bool ended = false;  // the source ended, a signal came, or a frame could not be read
+  using Job = std::shared_ptr<FrameJob>;
+  auto read_stage = [&](tbb::flow_control& fc) -> Job {
+    if (ended || StopRequested().load()) {
+      fc.stop();
+      return nullptr;
+    }
+    auto job = std::make_shared<FrameJob>();
+    job->index = frames_read;
+    try {
+      if (!read(job.get())) {
+        fc.stop();
+        return nullptr;
+      }
+    } catch (...) {
+      job->error = std::current_exception();
+      ended = true;
+    }
+    frames_read++;
+    return job;
+  };
+  auto match_stage = [&](Job job) {
+    if (job->error) return job;
+    try {
+      match(job.get());
+    } catch (...) {
+      job->error = std::current_exception();
+    }
+    return job;
+  };
+  auto write_stage = [&](Job job) {
+    if (job->error) std::rethrow_exception(job->error);
+    write(*job);
+  };
+  const auto loop_start = std::chrono::steady_clock::now();
+  tbb::parallel_pipeline(std::size_t(in_flight), tbb::make_filter<void, Job>(tbb::filter_mode::serial_in_order, read_stage) &
+                                                     tbb::make_filter<Job, Job>(tbb::filter_mode::parallel, match_stage) &
+                                                     tbb::make_filter<Job, void>(tbb::filter_mode::serial_in_order, write_stage));
+  const double wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();
   if (overlay_written.valid()) overlay_written.get();
   const bool interrupted = StopRequested().load();
   if (frame_index == 0 && !interrupted) throw InputError(o.input + ": no frame could be read");
@@ -598,7 +696,9 @@ int Run(const Options& o) {
     if (!made_with.is_null()) WriteFileAtomic(fs::path(o.bop.string() + ".made_with.json"), made_with.dump(1) + "\n");
   }
   std::cout << nlohmann::json({{"type", "summary"}, {"frames", frame_index}, {"detections", total},
-                               {"time_per_frame_s", frame_index ? total_time / frame_index : 0.0}, {"interrupted", interrupted},
+                               {"time_per_frame_s", frame_index ? total_time / frame_index : 0.0},
+                               {"wall_time_per_frame_s", frame_index ? wall_time / frame_index : 0.0}, {"frames_in_flight", in_flight},
+                               {"interrupted", interrupted},
                                {"camera_stopped", camera_stopped}})
                    .dump()
             << std::endl;
@@ -655,6 +755,9 @@ int main(int argc, char** argv) {
                            "try each kept detection turned about the model's up axis (+-8 to 96 deg) and keep the best refined one: "
                            "the turn of a mug's handle (on by default; a few ms per detection)");
               app.add_flag("--track", o->track, "narrow each frame's search around the last frame's objects (about +-10%); the full range when lost");
+              app.add_option("--frames-in-flight", o->frames_in_flight,
+                             "frames matched at once, sharing the threads (0: two for files and videos, one for a camera or with --track)")
+                  ->capture_default_str();
               app.add_flag("--side-by-side", o->side_by_side, "each --input frame holds the left and the right image side by side (needs --stereo-calib)");
               app.add_option("--scene-id", o->scene_id, "scene_id written with the detections")->capture_default_str();
               app.add_option("--obj-ids", o->obj_ids, "obj_id per model, in pack order (default: 1, 2, ...)");

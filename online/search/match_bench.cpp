@@ -9,11 +9,14 @@
 // of the view's features (LINE-2D's own default count) on each of its two pyramid levels. A frame
 // counts as found when the best detection's object centre lies within 10 px of the truth. Prints
 // per-frame times of both on one thread, ours on two threads (each the fastest of --repeat passes),
-// both recalls and our time per stage.
+// both recalls and our time per stage; and ours on two threads as match-online matches a stream
+// of frames (two frames in flight, --frames-in-flight): frames per second rather than the latency
+// of one.
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/rgbd/linemod.hpp>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_pipeline.h>
 
 #include <malloc.h>
 
@@ -128,13 +131,10 @@ int main(int argc, char** argv) {
     struct Stages {
       double pyramid = 0, search = 0, refine = 0, ranking = 0;  // ranking: the part of refine before RefineKeptMatch
     };
-    auto ours = [&](int threads, bool turns, int* found, Stages* stages) {
-      tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
-      cv::setNumThreads(threads);  // OpenCV's own loops (pyrDown, colour conversions) too; the LINE-2D passes set 1
+    // One frame, as match-online matches it: whether the frame's object was found.
+    auto match_frame = [&](const Frame& f, bool turns, Stages* stages) {
       SearchOptions o;
-      *found = 0;
-      const auto start = std::chrono::steady_clock::now();
-      for (const auto& f : frames) {
+      {
         int levels = models.models[0].levels.back().level + 1;
         auto t = std::chrono::steady_clock::now();
         const auto pyramid = BuildGradientPyramid(f.image, {levels, o.min_contrast});
@@ -164,7 +164,36 @@ int main(int argc, char** argv) {
           at = k.Project(kept.pose.camera_from_object * centre);
         }
         stages->refine += Seconds(t);
-        if (best >= 0.6 && (at - truth_px(f)).norm() <= 10) ++*found;
+        return best >= 0.6 && (at - truth_px(f)).norm() <= 10;
+      }
+    };
+    // The frames one after the other, or (`in_flight` > 1) as match-online's stream: up to that
+    // many frames matched at once, their threads shared.
+    auto ours = [&](int threads, bool turns, int* found, Stages* stages, int in_flight = 1) {
+      tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+      cv::setNumThreads(threads);  // OpenCV's own loops (pyrDown, colour conversions) too; the LINE-2D passes set 1
+      *found = 0;
+      const auto start = std::chrono::steady_clock::now();
+      if (in_flight <= 1) {
+        for (const auto& f : frames) *found += match_frame(f, turns, stages) ? 1 : 0;
+      } else {
+        std::vector<Stages> per_frame(frames.size());
+        std::size_t next = 0;
+        tbb::parallel_pipeline(std::size_t(in_flight),
+                               tbb::make_filter<void, std::size_t>(tbb::filter_mode::serial_in_order,
+                                                                   [&](tbb::flow_control& fc) -> std::size_t {
+                                                                     if (next == frames.size()) fc.stop();
+                                                                     return next++;
+                                                                   }) &
+                                   tbb::make_filter<std::size_t, int>(tbb::filter_mode::parallel,
+                                                                      [&](std::size_t i) { return match_frame(frames[i], turns, &per_frame[i]) ? 1 : 0; }) &
+                                   tbb::make_filter<int, void>(tbb::filter_mode::serial_in_order, [&](int ok) { *found += ok; }));
+        for (const auto& s : per_frame) {
+          stages->pyramid += s.pyramid;
+          stages->search += s.search;
+          stages->refine += s.refine;
+          stages->ranking += s.ranking;
+        }
       }
       return Seconds(start) / double(frames.size());
     };
@@ -191,7 +220,8 @@ int main(int argc, char** argv) {
     // Each timing is the fastest of `repeat` passes over the frames, the four kinds of pass taking
     // turns (shared machines are noisy, and slow down for seconds at a time: each kind sees the
     // slow spells alike).
-    int found1 = 0, found2 = 0, found_plain = 0;
+    int found1 = 0, found2 = 0, found_plain = 0, found_stream = 0;
+    double t_stream = 1e30;
     Stages s1, s2, s_plain;
     double t1 = 1e30, t2 = 1e30, t_plain = 1e30, t_lm = 1e30;
     auto keep_fastest = [&](int threads, bool turns, int* found, double* fastest, Stages* stages) {
@@ -205,6 +235,11 @@ int main(int argc, char** argv) {
     for (int pass = 0; pass < repeat; ++pass) {
       keep_fastest(1, true, &found1, &t1, &s1);
       keep_fastest(2, true, &found2, &t2, &s2);
+      {
+        Stages s;
+        const double t = ours(2, true, &found_stream, &s, 2);
+        t_stream = std::min(t_stream, t);
+      }
       keep_fastest(1, false, &found_plain, &t_plain, &s_plain);
       t_lm = std::min(t_lm, line2d());
     }
@@ -213,6 +248,7 @@ int main(int argc, char** argv) {
                 1000 * t_lm, found_lm / n);
     std::printf("match-online search + refinement, 1 thread: %.1f ms per frame, recall %.3f (%.1fx LINE-2D's speed)\n", 1000 * t1, found1 / n, t_lm / t1);
     std::printf("match-online search + refinement, 2 threads: %.1f ms per frame, recall %.3f (%.2fx one thread)\n", 1000 * t2, found2 / n, t1 / t2);
+    std::printf("match-online stream, 2 threads, 2 frames in flight: %.1f ms per frame (throughput), recall %.3f (%.2fx one thread)\n", 1000 * t_stream, found_stream / n, t1 / t_stream);
     std::printf("match-online --no-up-turns, 1 thread: %.1f ms per frame, recall %.3f (%.1fx LINE-2D's speed; refinement %.1f ms)\n", 1000 * t_plain,
                 found_plain / n, t_lm / t_plain, 1000 * s_plain.refine / n);
     for (const auto& [threads, s] : {std::pair{1, s1}, std::pair{2, s2}}) {

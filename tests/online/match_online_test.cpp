@@ -165,6 +165,29 @@ TEST(MatchOnline, BadInputGivesClearMessages) {
   expect(d.Args(pack, calib, (d.dir / "frames").string()), 3, "000000.png");
   expect(d.Args(pack, calib, (d.dir / "nothing_here").string()), 3, "nothing_here");
   expect(d.Args(pack, calib, image) + " --min-score 2", 2, "min-score");
+  expect(d.Args(pack, calib, image) + " --frames-in-flight -1", 2, "--frames-in-flight");
+  expect(d.Args(pack, calib, image) + " --frames-in-flight 2 --track", 2, "--track");
+  // A damaged frame among good ones, with frames matched two and three at once: the frames before
+  // it are written, in order, then the run ends naming it; none after it is written.
+  for (int i = 0; i < 4; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.png", i);
+    fs::create_directories(d.dir / "midway");
+    if (i == 2) {
+      WriteFileAtomic(d.dir / "midway" / name, "not a png either");
+    } else {
+      fs::copy_file(d.dir / "bop/test/000001/rgb" / name, d.dir / "midway" / name, fs::copy_options::overwrite_existing);
+    }
+  }
+  for (const char* in_flight : {"2", "3"}) {
+    const auto r = testing::RunCommand(d.Args(pack, calib, (d.dir / "midway").string()) + " --threads 2 --frames-in-flight " + in_flight);
+    EXPECT_EQ(r.exit_code, 3) << r.output;
+    EXPECT_NE(r.output.find("000002.png"), std::string::npos) << r.output;
+    const auto frames = Lines(r.output, "frame");
+    ASSERT_EQ(frames.size(), 2u) << r.output;
+    EXPECT_EQ(frames[0]["source"].get<std::string>().substr(frames[0]["source"].get<std::string>().size() - 10), "000000.png");
+    EXPECT_EQ(frames[1]["frame"], 1);
+  }
   // An overlay picture that cannot be put in place (a folder of its name is in the way): it is
   // written while the next frame is matched, and its error still ends the run, naming it.
   fs::create_directories(d.dir / "blocked/000000_overlay.png");
@@ -343,21 +366,31 @@ TEST(MatchOnline, TrackingNarrowsTheSearchAndASignalEndsTheLoopWithASummary) {
   EXPECT_TRUE(fs::exists(d.dir / "stopped.csv"));
 }
 
-TEST(MatchOnline, SameDetectionsOnOneAndTwoThreads) {
+TEST(MatchOnline, SameDetectionsOnOneAndTwoThreadsAndWithFramesInFlight) {
   Data& d = Shared();
   const std::string args =
       d.Args((d.dir / "pack.h5").string(), (d.dir / "bop/calibration/camera.yml").string(), (d.dir / "bop/test/000001/rgb").string());
-  auto detections = [&](int threads) {
-    const auto r = testing::RunCommand(args + " --threads " + std::to_string(threads));
+  // The detections and frame lines, without their times, and the summary's frames in flight.
+  auto run = [&](int threads, int in_flight, int* in_flight_used) {
+    const auto r = testing::RunCommand(args + " --threads " + std::to_string(threads) + " --frames-in-flight " + std::to_string(in_flight));
     EXPECT_EQ(r.exit_code, 0) << r.output;
     auto lines = Lines(r.output, "detection");
+    for (auto& j : Lines(r.output, "frame")) lines.push_back(j);
     for (auto& j : lines) j.erase("time_s");
+    const auto summary = Lines(r.output, "summary");
+    *in_flight_used = summary.size() == 1 ? summary[0]["frames_in_flight"].get<int>() : -1;
     return lines;
   };
-  const auto one = detections(1), two = detections(2);
+  int used = 0;
+  const auto one = run(1, 0, &used);
+  EXPECT_EQ(used, 1);  // one thread: one frame at a time
   ASSERT_FALSE(one.empty());
-  ASSERT_EQ(one.size(), two.size());
-  for (std::size_t i = 0; i < one.size(); ++i) EXPECT_EQ(one[i], two[i]) << "detection " << i;
+  for (const auto& [threads, in_flight] : {std::pair{2, 0}, std::pair{2, 1}, std::pair{2, 3}, std::pair{1, 2}}) {
+    const auto other = run(threads, in_flight, &used);
+    EXPECT_EQ(used, in_flight > 0 ? in_flight : 2) << threads << " threads";
+    ASSERT_EQ(one.size(), other.size()) << threads << " threads, " << in_flight << " in flight";
+    for (std::size_t i = 0; i < one.size(); ++i) EXPECT_EQ(one[i], other[i]) << "line " << i << ", " << threads << " threads, " << in_flight << " in flight";
+  }
 }
 
 }  // namespace
