@@ -31,6 +31,7 @@
 #include "common/version.h"
 #include "formats/calibration.h"
 #include "formats/detections.h"
+#include "formats/pose_range_io.h"
 #include "formats/view_pack.h"
 #include "online/search/gradient_pyramid.h"
 #include "online/refine/match_refinement.h"
@@ -54,6 +55,8 @@ struct Options {
   std::string calib_units = "m";
   SearchOptions search;
   double roll_min_deg = 0, roll_max_deg = 0;
+  fs::path pose_range;         // search-time narrowing: a pose range file (either form)
+  std::vector<double> region;  // search-time narrowing: x y width height, pixels
   int threads = 0;
   int scene_id = 1;
   std::vector<int> obj_ids;
@@ -78,6 +81,7 @@ nlohmann::json RunRecord(const Options& o) {
   auto add = [&](const fs::path& p, const char* role) { inputs.push_back({{"role", role}, {"file", p.string()}, {"sha256", Sha256File(p)}}); };
   for (const auto& p : o.packs) add(p, "pack");
   add(o.calib, "calib");
+  if (!o.pose_range.empty()) add(o.pose_range, "pose_range");
   if (!o.stereo_calib.empty()) add(o.stereo_calib, "stereo_calib");
   nlohmann::json options = o.search.ToJson();
   options.update({{"input", o.input},
@@ -88,6 +92,8 @@ nlohmann::json RunRecord(const Options& o) {
                   {"min_refined_score", o.min_refined_score},
                   {"roll_min_deg", o.roll_min_deg},
                   {"roll_max_deg", o.roll_max_deg},
+                  {"pose_range", o.pose_range.string()},
+                  {"region", o.region},
                   {"threads", o.threads},
                   {"refine", o.refine},
                   {"up_turns", o.up_turns},
@@ -141,6 +147,36 @@ int FramesInFlight(const Options& o, bool device, std::size_t threads) {
   return o.track || device || threads < 2 ? 1 : 2;
 }
 
+// The search options of the command line with its narrowing: --roll-min-deg / --roll-max-deg,
+// --region (object centres inside) and --pose-range (views seen from inside its longitude,
+// latitude and distance ranges, rolls inside its roll range; its camera is not used). UsageError
+// for a region that is not four numbers with a positive size, InputError naming a range file that
+// cannot be read.
+SearchOptions NarrowedSearch(const Options& o) {
+  SearchOptions search = o.search;
+  search.roll_min_rad = o.roll_min_deg * M_PI / 180;
+  search.roll_max_rad = o.roll_max_deg * M_PI / 180;
+  if (!o.region.empty()) {
+    if (o.region.size() != 4 || !(o.region[2] > 0 && o.region[3] > 0)) throw UsageError("--region: expected X Y WIDTH HEIGHT in pixels with a positive size");
+    search.narrow.region = cv::Rect2d(o.region[0], o.region[1], o.region[2], o.region[3]);
+  }
+  if (!o.pose_range.empty()) {
+    const PoseRange r = ReadPoseRange(o.pose_range);
+    auto& n = search.narrow;
+    n.box = true;
+    n.longitude_min_rad = r.longitude_min_rad;
+    n.longitude_max_rad = r.longitude_max_rad;
+    n.latitude_min_rad = r.latitude_min_rad;
+    n.latitude_max_rad = r.latitude_max_rad;
+    n.distance_min_m = r.distance_min_m;
+    n.distance_max_m = r.distance_max_m;
+    n.roll_min_rad = r.roll_min_rad;
+    n.roll_max_rad = r.roll_max_rad;
+  }
+  search.Check();
+  return search;
+}
+
 // What tracking keeps of a pack between frames: its chosen objects' last matches.
 struct PackTrack {
   bool valid = false;
@@ -151,29 +187,43 @@ struct PackTrack {
 // The search narrowed around the last frame's objects ("about +-10%"): centres within 10% of the
 // image size around the last box, and for each model found last time, views within 10% of its
 // distance and 18 degrees (10% of half a turn) of its viewing direction, roll within 18 degrees.
+// Within the narrowing `base` has (--region, --pose-range): the tracking window is inside it.
 SearchOptions TrackingOptions(const SearchOptions& base, const PackTrack& t, const SearchModels& models, cv::Size image) {
   SearchOptions s = base;
   // Few views and places are left: every candidate of the window goes down the pyramid.
   s.per_place = s.candidates;
   const double mx = 0.1 * image.width, my = 0.1 * image.height;
-  SearchOptions::PoseNarrowing region;
+  const SearchOptions::PoseNarrowing& given = base.narrow;
+  auto within_given = [&](const cv::Rect2d& window) {
+    const cv::Rect2d both = window & given.region;
+    return given.region.empty() || both.empty() ? window : both;
+  };
+  SearchOptions::PoseNarrowing region = given;
   const cv::Point2d c(t.box.x + t.box.width / 2, t.box.y + t.box.height / 2);
-  region.region = cv::Rect2d(c.x - t.box.width / 2 - mx, c.y - t.box.height / 2 - my, t.box.width + 2 * mx, t.box.height + 2 * my);
+  region.region = within_given(cv::Rect2d(c.x - t.box.width / 2 - mx, c.y - t.box.height / 2 - my, t.box.width + 2 * mx, t.box.height + 2 * my));
   s.narrow = region;
   s.per_model.assign(models.models.size(), region);
   for (const auto& [model, m] : t.last) {
     auto& n = s.per_model[std::size_t(model)];
-    n.region = cv::Rect2d(m.x - mx, m.y - my, 2 * mx, 2 * my);
+    n.region = within_given(cv::Rect2d(m.x - mx, m.y - my, 2 * mx, 2 * my));
     // Around the matched view itself (its distance and direction), so that the last view is
     // always inside the window whatever the refinement did.
     const auto& view = models.models[std::size_t(model)].levels.front().views[std::size_t(m.view)];
     const Eigen::Vector3d eye = view.camera_from_object.inverse().translation();
     n.distance_min_m = 0.9 * view.distance_m;
     n.distance_max_m = 1.1 * view.distance_m;
+    if (given.distance_max_m > 0) {
+      n.distance_min_m = std::max(n.distance_min_m, given.distance_min_m);
+      n.distance_max_m = std::min(n.distance_max_m, given.distance_max_m);
+    }
     n.view_direction = eye.normalized();
     n.max_view_angle_rad = 0.1 * M_PI;
     n.roll_min_rad = m.rotation_rad - 0.1 * M_PI;
     n.roll_max_rad = m.rotation_rad + 0.1 * M_PI;
+    if (given.roll_min_rad != 0 || given.roll_max_rad != 0) {
+      n.roll_min_rad = std::max(n.roll_min_rad, given.roll_min_rad);
+      n.roll_max_rad = std::min(n.roll_max_rad, given.roll_max_rad);
+    }
   }
   return s;
 }
@@ -267,8 +317,8 @@ void DrawHypothesis(cv::Mat* image, const Hypothesis& h, bool chosen, std::vecto
 int Run(const Options& o) {
   // SIGINT / SIGTERM end the frame loop after the frame in progress.
   const StopSignals stop_signals;
-  o.search.Check();
   CheckFramesInFlight(o);
+  const SearchOptions search = NarrowedSearch(o);
   const auto limit = LimitThreads(o.threads);
   // The run's record (the inputs' hashes) while the packs are read.
   std::future<nlohmann::json> record = std::async(std::launch::async, [&o] { return RunRecord(o); });
@@ -316,9 +366,6 @@ int Run(const Options& o) {
   if (!o.overlay.empty()) EnsureDirectory(o.overlay);
   int frame_index = 0;  // frames written
   int frames_read = 0;
-  SearchOptions search = o.search;
-  search.roll_min_rad = o.roll_min_deg * M_PI / 180;
-  search.roll_max_rad = o.roll_max_deg * M_PI / 180;
   std::size_t total = 0;
   double total_time = 0;
   std::vector<PackTrack> tracks(packs.size());
@@ -733,6 +780,10 @@ int main(int argc, char** argv) {
               app.add_option("--levels", o->search.levels, "pyramid levels (0: the pack's)")->capture_default_str();
               app.add_option("--roll-min-deg", o->roll_min_deg, "narrow the in-plane rotation range (with --roll-max-deg)");
               app.add_option("--roll-max-deg", o->roll_max_deg, "narrow the in-plane rotation range");
+              app.add_option("--region", o->region, "narrow the search to objects centred inside this box: X Y WIDTH HEIGHT (pixels)")->expected(4);
+              app.add_option("--pose-range", o->pose_range,
+                             "narrow the search to the views and rolls of this pose range (YAML or JSON, either form of build-views' "
+                             "--pose-range)");
               app.add_option("--candidates", o->search.candidates, "top-level candidates tracked down per model")->capture_default_str();
               app.add_option("--more-places", o->search.more_places,
                              "besides, the best top-level candidate of up to this many further places (one each: a partly hidden object among "

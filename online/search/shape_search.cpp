@@ -28,6 +28,9 @@ void SearchOptions::Check() const {
     if (n->distance_min_m > n->distance_max_m || n->distance_min_m < 0) throw UsageError("distance narrowing: min must be in [0, max]");
     if (n->max_view_angle_rad < 0) throw UsageError("view narrowing: the angle must be >= 0");
     if (n->roll_min_rad > n->roll_max_rad) throw UsageError("roll narrowing: min is larger than max");
+    if (n->box && !(n->latitude_min_rad <= n->latitude_max_rad && n->longitude_min_rad <= n->longitude_max_rad)) {
+      throw UsageError("longitude / latitude narrowing: min is larger than max");
+    }
   }
 }
 
@@ -64,6 +67,8 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
         for (int r = 0; r < 4; ++r)
           for (int c = 0; c < 4; ++c) t(r, c) = pl.camera_from_object[16 * v + std::size_t(4 * r + c)];
         view.camera_from_object.matrix() = t;
+        view.longitude_rad = float(pl.view_params[3 * v]);
+        view.latitude_rad = float(pl.view_params[3 * v + 1]);
         view.distance_m = pl.view_params[3 * v + 2];
         const Eigen::Vector3d eye = view.camera_from_object.inverse().translation();
         view.direction = eye.normalized().cast<float>();
@@ -574,6 +579,17 @@ bool ViewAllowed(const SearchModels::View& view, const SearchOptions::PoseNarrow
   if (o.max_view_angle_rad > 0) {
     if (view.direction.cast<double>().dot(o.view_direction) < std::cos(o.max_view_angle_rad)) return false;
   }
+  if (o.box) {
+    // A hair of slack: the pack's parameters are stored as floats here, a range's ends are exact.
+    constexpr double kSlack = 1e-5;
+    if (view.latitude_rad < o.latitude_min_rad - kSlack || view.latitude_rad > o.latitude_max_rad + kSlack) return false;
+    const double span = o.longitude_max_rad - o.longitude_min_rad;
+    if (span < 2 * M_PI - kSlack) {
+      double from_min = std::fmod(double(view.longitude_rad) - o.longitude_min_rad + kSlack, 2 * M_PI);
+      if (from_min < 0) from_min += 2 * M_PI;
+      if (from_min > span + 2 * kSlack) return false;
+    }
+  }
   return true;
 }
 
@@ -782,7 +798,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     // Distance and direction narrowing decided on the finest stored level, where views are
     // densest; a coarser view is allowed when one of its children is.
     std::vector<std::vector<char>> allowed(m.levels.size());
-    const bool narrow_views = nw.distance_max_m > 0 || nw.max_view_angle_rad > 0;
+    const bool narrow_views = nw.narrows_views();
     if (narrow_views) {
       allowed[0].resize(m.levels[0].views.size());
       for (std::size_t v = 0; v < allowed[0].size(); ++v) allowed[0][v] = ViewAllowed(m.levels[0].views[v], nw);

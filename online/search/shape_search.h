@@ -61,7 +61,15 @@ struct SearchOptions {
     Eigen::Vector3d view_direction = Eigen::Vector3d::UnitZ();  // object -> camera, object frame
     double max_view_angle_rad = 0;                  // views within this of view_direction; 0: any
     double roll_min_rad = 0, roll_max_rad = 0;      // intersected with the roll range when not both 0
-    bool active() const { return !region.empty() || distance_max_m > 0 || max_view_angle_rad > 0 || roll_min_rad != 0 || roll_max_rad != 0; }
+    // With `box`: views seen from inside a longitude and latitude range (radians, as build-views'
+    // pose ranges: longitude about the object's +z from +x, taken mod 2 pi from longitude_min;
+    // latitude above its xy-plane).
+    bool box = false;
+    double longitude_min_rad = 0, longitude_max_rad = 0, latitude_min_rad = 0, latitude_max_rad = 0;
+    bool active() const {
+      return !region.empty() || distance_max_m > 0 || max_view_angle_rad > 0 || roll_min_rad != 0 || roll_max_rad != 0 || box;
+    }
+    bool narrows_views() const { return distance_max_m > 0 || max_view_angle_rad > 0 || box; }
   };
   PoseNarrowing narrow;
   std::vector<PoseNarrowing> per_model;
@@ -97,6 +105,7 @@ class SearchModels {
   struct View {
     Eigen::Isometry3d camera_from_object;  // looking at the object centre, roll 0
     double distance_m = 0;
+    float longitude_rad = 0, latitude_rad = 0;             // the pack's view parameters
     Eigen::Vector3f direction = Eigen::Vector3f::UnitZ();  // object origin -> camera, object frame
     float log_eye_distance = 0;                            // log of that distance in metres
     std::vector<Feature> features;

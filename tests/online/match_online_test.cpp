@@ -166,6 +166,10 @@ TEST(MatchOnline, BadInputGivesClearMessages) {
   expect(d.Args(pack, calib, (d.dir / "nothing_here").string()), 3, "nothing_here");
   expect(d.Args(pack, calib, image) + " --min-score 2", 2, "min-score");
   expect(d.Args(pack, calib, image) + " --frames-in-flight -1", 2, "--frames-in-flight");
+  expect(d.Args(pack, calib, image) + " --region 0 0 -5 5", 2, "--region");
+  expect(d.Args(pack, calib, image) + " --pose-range " + (d.dir / "no_range.yaml").string(), 3, "no_range.yaml");
+  WriteFileAtomic(d.dir / "bad_range.yaml", "longitude_min_deg: -10\nlongitude_max_deg: 10\n");
+  expect(d.Args(pack, calib, image) + " --pose-range " + (d.dir / "bad_range.yaml").string(), 3, "bad_range.yaml");
   expect(d.Args(pack, calib, image) + " --frames-in-flight 2 --track", 2, "--track");
   // A damaged frame among good ones, with frames matched two and three at once: the frames before
   // it are written, in order, then the run ends naming it; none after it is written.
@@ -364,6 +368,51 @@ TEST(MatchOnline, TrackingNarrowsTheSearchAndASignalEndsTheLoopWithASummary) {
   EXPECT_LT(stopped[0]["frames"].get<int>(), 20);
   EXPECT_GT(stopped[0]["frames"].get<int>(), 0);
   EXPECT_TRUE(fs::exists(d.dir / "stopped.csv"));
+}
+
+TEST(MatchOnline, RegionAndPoseRangeNarrowTheSearch) {
+  Data& d = Shared();
+  const std::string image = (d.dir / "bop/test/000001/rgb/000000.png").string();
+  const std::string args = d.Args((d.dir / "pack.h5").string(), (d.dir / "bop/calibration/camera.yml").string(), image) + " --threads 2";
+  auto detections = [&](const std::string& more) {
+    const auto r = testing::RunCommand(args + more);
+    EXPECT_EQ(r.exit_code, 0) << more << "\n" << r.output;
+    return Lines(r.output, "detection");
+  };
+  const auto all = detections("");
+  ASSERT_FALSE(all.empty());
+  const double x = all[0]["x_px"].get<double>(), y = all[0]["y_px"].get<double>();
+  // A region round the object finds it where the full search does; one away from it does not.
+  char round[128], away[128];
+  std::snprintf(round, sizeof(round), " --region %.0f %.0f 80 80", x - 40, y - 40);
+  std::snprintf(away, sizeof(away), " --region %.0f %.0f 60 60", x < 320 ? 560.0 : 20.0, y < 240 ? 400.0 : 20.0);
+  const auto there = detections(round);
+  ASSERT_FALSE(there.empty());
+  EXPECT_NEAR(there[0]["t_m"][0].get<double>(), all[0]["t_m"][0].get<double>(), 0.002);
+  EXPECT_NEAR(there[0]["t_m"][2].get<double>(), all[0]["t_m"][2].get<double>(), 0.01);
+  for (const auto& j : detections(away)) EXPECT_GT(std::hypot(j["x_px"].get<double>() - x, j["y_px"].get<double>() - y), 40) << j.dump();
+  // The pack's own pose range changes nothing; one of distances the pack does not have finds
+  // nothing; the run line names the range file with its hash.
+  auto range = [&](const std::string& name, double d_lo, double d_hi) {
+    std::string text = kRange;
+    const auto at = text.find("distance_min_m");
+    text = text.substr(0, at) + "distance_min_m: " + std::to_string(d_lo) + "\ndistance_max_m: " + std::to_string(d_hi) + "\n" +
+           text.substr(text.find("camera:"));
+    WriteFileAtomic(d.dir / name, text);
+    return " --pose-range " + (d.dir / name).string();
+  };
+  auto strip = [](std::vector<nlohmann::json> lines) {
+    for (auto& j : lines) j.erase("time_s");
+    return lines;
+  };
+  EXPECT_EQ(strip(detections(range("same_range.yaml", 0.45, 0.6))), strip(all));
+  EXPECT_TRUE(detections(range("far_range.yaml", 0.8, 0.9)).empty());
+  const auto r = testing::RunCommand(args + range("same_range.yaml", 0.45, 0.6));
+  const auto run = Lines(r.output, "run");
+  ASSERT_EQ(run.size(), 1u);
+  bool named = false;
+  for (const auto& in : run[0]["inputs"]) named = named || (in["role"] == "pose_range" && in["sha256"].get<std::string>().size() == 64);
+  EXPECT_TRUE(named) << run[0].dump();
 }
 
 TEST(MatchOnline, SameDetectionsOnOneAndTwoThreadsAndWithFramesInFlight) {

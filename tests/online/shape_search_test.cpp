@@ -6,10 +6,14 @@
 #include "online/refine/pose_refinement.h"
 
 #include <gtest/gtest.h>
+
 #include <tbb/global_control.h>
+
+#include <functional>
 
 #include <opencv2/imgproc.hpp>
 
+#include "common/error.h"
 #include "common/files.h"
 #include "common/random.h"
 #include "formats/mesh_io.h"
@@ -161,6 +165,89 @@ TEST(ShapeSearch, SameMatchesForAnyThreadCountAndNothingOnAnEmptyFrame) {
   }
   const cv::Mat empty(480, 640, CV_8UC3, cv::Scalar(90, 90, 90));
   EXPECT_TRUE(Search(models, BuildGradientPyramid(empty, {4, 10.f}), o).empty());
+}
+
+TEST(ShapeSearch, NarrowingKeepsTheMatchesInsideItsRegionAndViewRanges) {
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = f.pack.models[0].levels[0];
+  const auto& views = models.models[0].levels.front().views;
+  Eigen::Matrix4d t;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) t(r, c) = finest.camera_from_object[16 * 7 + std::size_t(4 * r + c)];
+  Eigen::Isometry3d view;
+  view.matrix() = t;
+  const auto pyramid = BuildGradientPyramid(f.Frame(view), {4, 10.f});
+  SearchOptions o;  // every match, overlapping ones too: many views at the object's place
+  o.num_matches = 0;
+  o.min_score = 0.5;
+  o.max_overlap = 1.0;
+  const std::vector<Match> all = Search(models, pyramid, o);
+  ASSERT_GT(all.size(), 10u);
+  // The whole pose range as a box: nothing changes.
+  SearchOptions whole = o;
+  whole.narrow.box = true;
+  whole.narrow.longitude_min_rad = f.range.longitude_min_rad;
+  whole.narrow.longitude_max_rad = f.range.longitude_max_rad;
+  whole.narrow.latitude_min_rad = f.range.latitude_min_rad;
+  whole.narrow.latitude_max_rad = f.range.latitude_max_rad;
+  const std::vector<Match> same = Search(models, pyramid, whole);
+  ASSERT_EQ(same.size(), all.size());
+  for (std::size_t i = 0; i < all.size(); ++i) EXPECT_EQ(same[i].view, all[i].view);
+  // Half of the longitudes; then all but a band round the rendered view's, given as a range
+  // across the turn from +pi to -pi; then latitudes and distances.
+  const double band = 0.2, rendered = views[7].longitude_rad;
+  auto off_rendered = [&](double lon) { return std::abs(std::remainder(lon - rendered, 2 * M_PI)) >= band - 1e-5; };
+  struct Case {
+    const char* name;
+    double lon_lo, lon_hi, lat_lo, lat_hi, d_lo, d_hi;
+    std::function<bool(const SearchModels::View&)> inside;
+  };
+  const std::vector<Case> cases = {
+      {"east half", 0.0, 0.6, -1.5, 1.5, 0, 0, [](const auto& v) { return v.longitude_rad >= -1e-5 && v.longitude_rad <= 0.6 + 1e-5; }},
+      {"all but round the rendered view", rendered + band, rendered + 2 * M_PI - band, -1.5, 1.5, 0, 0,
+       [&](const auto& v) { return off_rendered(v.longitude_rad); }},
+      {"low latitudes", -M_PI, M_PI, 0.3, 0.45, 0, 0, [](const auto& v) { return v.latitude_rad <= 0.45 + 1e-5; }},
+      {"near", -M_PI, M_PI, -1.5, 1.5, 0.45, 0.5, [](const auto& v) { return v.distance_m <= 0.5 + 1e-9; }},
+  };
+  for (const Case& c : cases) {
+    SearchOptions n = o;
+    n.narrow.box = true;
+    n.narrow.longitude_min_rad = c.lon_lo;
+    n.narrow.longitude_max_rad = c.lon_hi;
+    n.narrow.latitude_min_rad = c.lat_lo;
+    n.narrow.latitude_max_rad = c.lat_hi;
+    n.narrow.distance_min_m = c.d_lo;
+    n.narrow.distance_max_m = c.d_hi;
+    const std::vector<Match> inside = Search(models, pyramid, n);
+    EXPECT_FALSE(inside.empty()) << c.name;
+    for (const Match& m : inside) EXPECT_TRUE(c.inside(views[std::size_t(m.view)])) << c.name << ": view " << m.view;
+    // The unnarrowed search found views outside (or the case tests nothing).
+    bool outside = false;
+    for (const Match& m : all) outside = outside || !c.inside(views[std::size_t(m.view)]);
+    EXPECT_TRUE(outside) << c.name;
+  }
+  // A region: centres only inside it; round the object's place the best match stays.
+  SearchOptions away = o;
+  away.narrow.region = cv::Rect2d(0, 0, 120, 120);
+  for (const Match& m : Search(models, pyramid, away)) EXPECT_TRUE(m.x <= 121 && m.y <= 121) << m.x << " " << m.y;
+  SearchOptions round = o;
+  round.narrow.region = cv::Rect2d(all[0].x - 30, all[0].y - 30, 60, 60);
+  const std::vector<Match> there = Search(models, pyramid, round);
+  ASSERT_FALSE(there.empty());
+  EXPECT_EQ(there[0].view, all[0].view);
+  EXPECT_EQ(there[0].x, all[0].x);
+  SearchOptions wrong = o;
+  wrong.narrow.box = true;
+  wrong.narrow.latitude_min_rad = 0.5;
+  wrong.narrow.latitude_max_rad = 0.4;
+  try {
+    Search(models, pyramid, wrong);
+    ADD_FAILURE() << "a latitude range with min above max was searched";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kUsage);
+    EXPECT_NE(std::string(e.what()).find("latitude"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ShapeSearch, ScoreAtGivesTheSameScoresWithAndWithoutSimd) {
