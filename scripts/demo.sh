@@ -110,7 +110,8 @@ for f in frames:
     mine = [d for d in dets.get(f["frame"], []) if d["model"] == scene_model]
     if mine:
         own.write(json.dumps(max(mine, key=lambda d: d["score"])) + "\n")
-print(f'  {summary["frames"]} frames, {summary["detections"]} detections, {summary["time_per_frame_s"]*1000:.0f} ms per frame')
+print(f'  {summary["frames"]} frames, {summary["detections"]} detections, {summary["wall_time_per_frame_s"]*1000:.0f} ms per frame '
+      f'({summary["frames_in_flight"]} matched at a time, {summary["time_per_frame_s"]*1000:.0f} ms each)')
 print(f'  eval of the scene model\'s own detections ({scene_model}; the other models have frames of their own):')
 PY
 "$pf" eval --gt "$out/scene" --detections "$out/detections_scene_model.jsonl" --min-visible 0.1 | sed 's/^/  /' | tail -5
