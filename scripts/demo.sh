@@ -93,7 +93,11 @@ gt = json.load(open(out + "/scene/test/000001/scene_gt.json"))
 info = json.load(open(out + "/scene/models/models_info.json"))
 true_scale = next(iter(info.values())).get("model_scale", 1.0)
 scene_model = json.load(open(out + "/scene_model.json"))["models"][0]["name"]
+cams = json.load(open(out + "/scene/test/000001/scene_camera.json"))
 own = open(out + "/detections_scene_model.jsonl", "w")
+def pixel(K, t):  # where a camera-frame point lands in the image
+    return (K[0] * t[0] / t[2] + K[2], K[4] * t[1] / t[2] + K[5])
+at_place, distance_errors = 0, []
 for f in frames:
     t = gt[str(f["im_id"])][0]["cam_t_m2c"]
     print(f'  frame {f["im_id"]}: {f["detections"]} detections, {f["time_s"]*1000:.0f} ms; truth: the mug {math.dist(t, (0, 0, 0))/1000:.3f} m away, '
@@ -106,15 +110,30 @@ for f in frames:
         scale = f'scale {best["stereo"]["scale"]:.3f} +- {best["stereo"]["scale_sigma"]:.3f} ({best["stereo"]["method"]})' if best.get("stereo") else "no stereo scale"
         print(f'    object {h["rank"]}: "{h["label"]}" belief {h["belief"]:.2f}, {h["distance_m"]:.3f} m away (stereo), at ({best["x_px"]:.0f}, {best["y_px"]:.0f}) px, '
               f'supported by {len(h["models"])} model(s); best: {best["model"]}, {scale}')
+    # The frame's chosen object (its strongest hypothesis) against the truth: the same place
+    # (the true object origin inside its box in the image) and how far off its stereo distance is.
+    if f["hypotheses"]:
+        h = f["hypotheses"][0]
+        K = cams[str(f["im_id"])]["cam_K"]
+        t_m = [x / 1000 for x in t]
+        u, v = pixel(K, t_m)
+        x, y, w, hh = h["box"]
+        if x <= u <= x + w and y <= v <= y + hh:
+            at_place += 1
+            distance_errors.append(abs(h["distance_m"] / math.dist(t_m, (0, 0, 0)) - 1))
     # The scene model's best detection of the frame (one per frame, as the scene holds one mug).
     mine = [d for d in dets.get(f["frame"], []) if d["model"] == scene_model]
     if mine:
         own.write(json.dumps(max(mine, key=lambda d: d["score"])) + "\n")
 print(f'  {summary["frames"]} frames, {summary["detections"]} detections, {summary["wall_time_per_frame_s"]*1000:.0f} ms per frame '
       f'({summary["frames_in_flight"]} matched at a time, {summary["time_per_frame_s"]*1000:.0f} ms each)')
-print(f'  eval of the scene model\'s own detections ({scene_model}; the other models have frames of their own):')
+median = sorted(distance_errors)[len(distance_errors) // 2] if distance_errors else float("nan")
+print(f'  the chosen object (object 1) is the mug in {at_place} of {len(frames)} frames (the true centre inside its box), '
+      f'its stereo distance {100 * median:.1f}% off in the median')
+print(f'  eval of the scene model\'s own detections ({scene_model}; the other models have frames of their own;')
+print(f'  MSPD counts the handle, so a mug found at its place but turned about its up axis, the handle hidden or end-on, counts as wrong):')
 PY
-"$pf" eval --gt "$out/scene" --detections "$out/detections_scene_model.jsonl" --min-visible 0.1 | sed 's/^/  /' | tail -5
+"$pf" eval --gt "$out/scene" --detections "$out/detections_scene_model.jsonl" --min-visible 0.1 | sed 's/^/  /' | tail -5 | grep -v "time per frame"
 echo
 echo "== outputs"
 echo "  database:      $out/database (truth in truth.json)"
