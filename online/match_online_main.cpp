@@ -161,17 +161,9 @@ SearchOptions NarrowedSearch(const Options& o) {
     search.narrow.region = cv::Rect2d(o.region[0], o.region[1], o.region[2], o.region[3]);
   }
   if (!o.pose_range.empty()) {
-    const PoseRange r = ReadPoseRange(o.pose_range);
-    auto& n = search.narrow;
-    n.box = true;
-    n.longitude_min_rad = r.longitude_min_rad;
-    n.longitude_max_rad = r.longitude_max_rad;
-    n.latitude_min_rad = r.latitude_min_rad;
-    n.latitude_max_rad = r.latitude_max_rad;
-    n.distance_min_m = r.distance_min_m;
-    n.distance_max_m = r.distance_max_m;
-    n.roll_min_rad = r.roll_min_rad;
-    n.roll_max_rad = r.roll_max_rad;
+    const cv::Rect2d region = search.narrow.region;
+    search.narrow = SearchOptions::PoseNarrowing::Within(ReadPoseRange(o.pose_range));
+    search.narrow.region = region;
   }
   search.Check();
   return search;

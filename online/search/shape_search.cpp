@@ -34,6 +34,20 @@ void SearchOptions::Check() const {
   }
 }
 
+SearchOptions::PoseNarrowing SearchOptions::PoseNarrowing::Within(const PoseRange& range) {
+  PoseNarrowing n;
+  n.box = true;
+  n.longitude_min_rad = range.longitude_min_rad;
+  n.longitude_max_rad = range.longitude_max_rad;
+  n.latitude_min_rad = range.latitude_min_rad;
+  n.latitude_max_rad = range.latitude_max_rad;
+  n.distance_min_m = range.distance_min_m;
+  n.distance_max_m = range.distance_max_m;
+  n.roll_min_rad = range.roll_min_rad;
+  n.roll_max_rad = range.roll_max_rad;
+  return n;
+}
+
 nlohmann::json SearchOptions::ToJson() const {
   return {{"min_score", min_score},       {"greediness", greediness}, {"num_matches", num_matches}, {"max_overlap", max_overlap},
           {"min_contrast", min_contrast}, {"levels", levels},         {"candidates", candidates},   {"more_places", more_places},

@@ -70,6 +70,9 @@ struct SearchOptions {
       return !region.empty() || distance_max_m > 0 || max_view_angle_rad > 0 || roll_min_rad != 0 || roll_max_rad != 0 || box;
     }
     bool narrows_views() const { return distance_max_m > 0 || max_view_angle_rad > 0 || box; }
+    // To the views and rolls of a pose range (its longitudes, latitudes, distances and rolls;
+    // not its camera).
+    static PoseNarrowing Within(const PoseRange& range);
   };
   PoseNarrowing narrow;
   std::vector<PoseNarrowing> per_model;

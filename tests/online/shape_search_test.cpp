@@ -184,13 +184,9 @@ TEST(ShapeSearch, NarrowingKeepsTheMatchesInsideItsRegionAndViewRanges) {
   o.max_overlap = 1.0;
   const std::vector<Match> all = Search(models, pyramid, o);
   ASSERT_GT(all.size(), 10u);
-  // The whole pose range as a box: nothing changes.
+  // Within the pack's whole pose range: nothing changes.
   SearchOptions whole = o;
-  whole.narrow.box = true;
-  whole.narrow.longitude_min_rad = f.range.longitude_min_rad;
-  whole.narrow.longitude_max_rad = f.range.longitude_max_rad;
-  whole.narrow.latitude_min_rad = f.range.latitude_min_rad;
-  whole.narrow.latitude_max_rad = f.range.latitude_max_rad;
+  whole.narrow = SearchOptions::PoseNarrowing::Within(f.range);
   const std::vector<Match> same = Search(models, pyramid, whole);
   ASSERT_EQ(same.size(), all.size());
   for (std::size_t i = 0; i < all.size(); ++i) EXPECT_EQ(same[i].view, all[i].view);
