@@ -21,6 +21,15 @@ bool CameraCalibration::has_distortion() const {
 
 namespace {
 
+// InputError naming `where` for a number of coefficients the calibration's model does not have.
+void CheckDistortion(const CameraCalibration& c, const std::string& where) {
+  const std::size_t n = c.distortion.size();
+  if (c.fisheye ? n != 4 && n != 0 : n != 0 && n != 4 && n != 5 && n != 8 && n != 12 && n != 14) {
+    throw InputError(where + ": " + std::to_string(n) + " distortion coefficients; the " +
+                     (c.fisheye ? "equidistant model has 4" : "OpenCV model has 4, 5, 8, 12 or 14"));
+  }
+}
+
 CameraCalibration FromOpenCv(const fs::path& path, std::optional<std::pair<int, int>> fallback) {
   const std::string where = path.string();
   cv::FileStorage fs;
@@ -103,6 +112,19 @@ CameraCalibration FromRos(const fs::path& path, const YAML::Node& doc) {
   c.camera.fy = k[4];
   c.camera.cy = k[5];
   if (doc["distortion_coefficients"]) c.distortion = Data(doc["distortion_coefficients"], where, "distortion_coefficients", 0);
+  if (doc["distortion_model"]) {
+    std::string model;
+    try {
+      model = doc["distortion_model"].as<std::string>();
+    } catch (const YAML::Exception&) {
+      throw InputError(where + ": field 'distortion_model' is not a name");
+    }
+    if (model == "equidistant" || model == "fisheye") {
+      c.fisheye = true;
+    } else if (model != "plumb_bob" && model != "rational_polynomial" && !(model.empty() && c.distortion.empty())) {
+      throw InputError(where + ": distortion_model '" + model + "' is not one match-online undoes (plumb_bob, rational_polynomial, equidistant)");
+    }
+  }
   return c;
 }
 
@@ -128,6 +150,7 @@ CameraCalibration ReadCameraCalibration(const fs::path& path, std::optional<std:
   for (double d : c.distortion) {
     if (!std::isfinite(d)) throw InputError(where + ": distortion coefficients must be finite");
   }
+  CheckDistortion(c, where);
   return c;
 }
 
@@ -191,6 +214,7 @@ StereoCalibration ReadStereoCalibration(const fs::path& intrinsics, const fs::pa
   if (!(units_per_metre > 0)) throw UsageError("--calib-units: must be a unit of length");
   if (IsRosCameraInfo(extrinsics)) {
     StereoCalibration s = FromRosPair(intrinsics, extrinsics, units_per_metre);
+    if (s.left.fisheye || s.right.fisheye) throw InputError(intrinsics.string() + ": a stereo pair of equidistant (fisheye) cameras is not supported yet");
     s.rectified = s.R1.isIdentity(1e-9) && s.R2.isIdentity(1e-9) && !s.left.has_distortion() && !s.right.has_distortion();
     return s;
   }
@@ -214,6 +238,7 @@ StereoCalibration ReadStereoCalibration(const fs::path& intrinsics, const fs::pa
       d2.convertTo(d2, CV_64F);
       for (int i = 0; i < int(d2.total()); ++i) s.right.distortion.push_back(d2.at<double>(i));
     }
+    CheckDistortion(s.right, intrinsics.string() + " (D2)");
   }
   const std::string where = extrinsics.string();
   cv::FileStorage fs;

@@ -5,8 +5,10 @@
 //    (or D / D1), image_width and image_height (or width / height). A file without the image
 //    size takes it from `fallback_size` (the frames), when given.
 //  - ROS camera_info YAML: image_width, image_height, camera_matrix {rows, cols, data},
+//    distortion_model (plumb_bob, rational_polynomial or equidistant) and
 //    distortion_coefficients {data}.
-// Missing or malformed fields give an InputError naming the file and the field.
+// Missing or malformed fields (a distortion of a length OpenCV's models do not have, a
+// distortion model other than those) give an InputError naming the file and the field.
 #include <Eigen/Core>
 #include <filesystem>
 #include <optional>
@@ -19,7 +21,11 @@ namespace protofind {
 
 struct CameraCalibration {
   CameraIntrinsics camera;
-  std::vector<double> distortion;  // k1 k2 p1 p2 [k3 ...]; empty or zeros: none
+  // OpenCV's model, k1 k2 p1 p2 [k3 [k4 k5 k6 [s1 s2 s3 s4 [tx ty]]]] (4, 5, 8, 12 or 14 numbers:
+  // plumb_bob and rational_polynomial), or with `fisheye` the equidistant model's k1 k2 k3 k4;
+  // empty or zeros: none.
+  std::vector<double> distortion;
+  bool fisheye = false;
   bool has_distortion() const;
 };
 

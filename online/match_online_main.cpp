@@ -39,6 +39,7 @@
 #include "online/search/shape_search.h"
 #include "online/belief/hypotheses.h"
 #include "online/io/frame_source.h"
+#include "online/io/undistorter.h"
 #include "online/stereo/rectifier.h"
 #include "online/stereo/stereo_scale.h"
 
@@ -67,6 +68,7 @@ struct Options {
   bool track = false;
   bool side_by_side = false;
   int frames_in_flight = 0;  // 0: FramesInFlight's choice
+  bool undistort = true;      // the calibration's lens distortion removed from every frame
 };
 
 // Row-major 3x3, as the JSON lines carry rotations.
@@ -99,6 +101,7 @@ nlohmann::json RunRecord(const Options& o) {
                   {"up_turns", o.up_turns},
                   {"track", o.track},
                   {"frames_in_flight", o.frames_in_flight},
+                  {"undistort", o.undistort},
                   {"side_by_side", o.side_by_side},
                   {"scene_id", o.scene_id},
                   {"obj_ids", o.obj_ids},
@@ -352,6 +355,7 @@ int Run(const Options& o) {
   if (units_per_metre == 0) throw UsageError("--calib-units: '" + o.calib_units + "' is not m, cm or mm");
   std::optional<StereoCalibration> stereo;
   std::optional<StereoRectifier> rectifier;
+  std::optional<Undistorter> undistorter;  // a single camera's lens distortion (a pair's goes with its rectification)
   std::optional<CameraCalibration> calib;
   std::vector<Detection> bop;
   nlohmann::json made_with;  // RunRecord, once the first frame and the calibration are read
@@ -407,7 +411,10 @@ int Run(const Options& o) {
     }
     if (!calib) {
       calib = ReadCameraCalibration(o.calib, std::make_pair(frame.cols, frame.rows));
-      if (calib->has_distortion()) PF_LOG_WARN("{}: distortion is not removed yet; frames are used as they are", o.calib.string());
+      if (calib->has_distortion() && o.undistort) {
+        undistorter.emplace(*calib);
+        PF_LOG_INFO("{}: removing the lens distortion from every frame", o.calib.string());
+      }
       for (std::size_t i = 0; i < packs.size(); ++i) CheckCamera(packs[i]->camera, calib->camera, pack_names[i], o.calib.string());
     }
     if (made_with.is_null()) {  // the inputs all read: the run's record, first of the lines
@@ -424,13 +431,14 @@ int Run(const Options& o) {
     return true;
   };
   auto match = [&](FrameJob* job) {
+    const auto start = std::chrono::steady_clock::now();
+    if (undistorter) undistorter->Apply(&job->frame);  // here, not in the reading: frames in flight do it at once
     const cv::Mat& frame = job->frame;
     const cv::Mat& right_frame = job->right_frame;
     std::vector<Found>& found = job->found;
     double& seconds = job->seconds;
     int& narrowed = job->narrowed;
     int& fallbacks = job->fallbacks;
-    const auto start = std::chrono::steady_clock::now();
     const auto pyramid = BuildGradientPyramid(frame, gp);
     StereoFrame stereo_frame;
     if (stereo) {
@@ -801,6 +809,8 @@ int main(int argc, char** argv) {
               app.add_option("--frames-in-flight", o->frames_in_flight,
                              "frames matched at once, sharing the threads (0: two for files and videos, one for a camera or with --track)")
                   ->capture_default_str();
+              app.add_flag("!--no-undistort", o->undistort,
+                           "frames already undistorted (such as ROS image_rect): the calibration's lens distortion is not removed again");
               app.add_flag("--side-by-side", o->side_by_side, "each --input frame holds the left and the right image side by side (needs --stereo-calib)");
               app.add_option("--scene-id", o->scene_id, "scene_id written with the detections")->capture_default_str();
               app.add_option("--obj-ids", o->obj_ids, "obj_id per model, in pack order (default: 1, 2, ...)");

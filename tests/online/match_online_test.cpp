@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 #include <opencv2/core.hpp>
@@ -16,6 +17,7 @@
 #include "common/random.h"
 #include "formats/mesh_io.h"
 #include "offline/database/kitchen.h"
+#include "distortion_util.h"
 #include "test_util.h"
 
 namespace protofind {
@@ -413,6 +415,46 @@ TEST(MatchOnline, RegionAndPoseRangeNarrowTheSearch) {
   bool named = false;
   for (const auto& in : run[0]["inputs"]) named = named || (in["role"] == "pose_range" && in["sha256"].get<std::string>().size() == 64);
   EXPECT_TRUE(named) << run[0].dump();
+}
+
+TEST(MatchOnline, LensDistortionIsTakenOutOfTheFramesBeforeMatching) {
+  Data& d = Shared();
+  const std::string pack = (d.dir / "pack.h5").string();
+  const std::string image = (d.dir / "bop/test/000001/rgb/000001.png").string();
+  auto first = [&](const std::string& calib, const std::string& input, const std::string& more) {
+    const auto r = testing::RunCommand(d.Args(pack, calib, input) + " --threads 2" + more);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    const auto dets = Lines(r.output, "detection");
+    return dets.empty() ? nlohmann::json() : dets[0];
+  };
+  const nlohmann::json pinhole = first((d.dir / "bop/calibration/camera.yml").string(), image, "");
+  ASSERT_FALSE(pinhole.is_null());
+  // The same frame through a lens with barrel distortion, and its calibration saying so.
+  CameraCalibration lens;
+  lens.camera = {525, 525, 319.5, 239.5, 640, 480};
+  lens.distortion = {-0.3, 0.1, 0.0, 0.0, 0.0};
+  fs::create_directories(d.dir / "lens");
+  cv::imwrite((d.dir / "lens/000001.png").string(), testing::Distorted(cv::imread(image, cv::IMREAD_COLOR), lens));
+  {
+    cv::FileStorage out((d.dir / "lens/camera.yml").string(), cv::FileStorage::WRITE);
+    out << "image_width" << 640 << "image_height" << 480 << "camera_matrix" << (cv::Mat_<double>(3, 3) << 525, 0, 319.5, 0, 525, 239.5, 0, 0, 1)
+        << "distortion_coefficients" << cv::Mat(lens.distortion, true).reshape(1, 1);
+  }
+  const std::string calib = (d.dir / "lens/camera.yml").string(), frame = (d.dir / "lens/000001.png").string();
+  const nlohmann::json undone = first(calib, frame, "");
+  ASSERT_FALSE(undone.is_null());
+  auto off_mm = [&](const nlohmann::json& j) {
+    double s = 0;
+    for (int i = 0; i < 3; ++i) s += std::pow(j["t_m"][i].get<double>() - pinhole["t_m"][i].get<double>(), 2);
+    return 1000 * std::sqrt(s);
+  };
+  EXPECT_LT(off_mm(undone), 1.0) << undone.dump();
+  // Taken as it is (--no-undistort, as for frames already undistorted), the object is placed
+  // where the distortion moved it.
+  const nlohmann::json kept = first(calib, frame, " --no-undistort");
+  std::printf("undistorted: %.2f mm off the pinhole frame's pose; as it is: %.2f mm\n", off_mm(undone), kept.is_null() ? -1.0 : off_mm(kept));
+  ASSERT_FALSE(kept.is_null());
+  EXPECT_GT(off_mm(kept), 2 * off_mm(undone)) << kept.dump();
 }
 
 TEST(MatchOnline, SameDetectionsOnOneAndTwoThreadsAndWithFramesInFlight) {
