@@ -4,7 +4,7 @@ add_library(protofind_offline STATIC
   align/kdtree.cpp align/cube_rotations.cpp align/alignment.cpp align/recovery.cpp align/morph.cpp align/orientation.cpp align/surface_distance.cpp align/morph_models.cpp
   select/d2.cpp select/histogram_distance.cpp select/kmeans.cpp select/selection.cpp select/bench_selection.cpp
   views/view_sampling.cpp views/edge_views.cpp views/build_views.cpp views/debug_views.cpp
-  scenes/scene_renderer.cpp scenes/render_scenes.cpp eval/pose_metrics.cpp eval/evaluate.cpp
+  scenes/scene_renderer.cpp scenes/render_scenes.cpp eval/pose_metrics.cpp eval/vsd.cpp eval/evaluate.cpp
   render/thumbnail.cpp render/contact_sheet.cpp render/embree_scene.cpp
   commands.cpp)
 protofind_target(protofind_offline)

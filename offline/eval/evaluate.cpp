@@ -17,6 +17,9 @@
 #include "formats/detections.h"
 #include "formats/mesh_io.h"
 #include "offline/eval/pose_metrics.h"
+#include "offline/eval/vsd.h"
+
+#include <opencv2/imgcodecs.hpp>
 
 namespace fs = std::filesystem;
 
@@ -34,10 +37,17 @@ struct GtInstance {
 struct Image {
   CameraIntrinsics camera;
   std::vector<GtInstance> gt;
+  fs::path depth;          // the test depth image, empty when the dataset has none
+  double depth_scale = 1;  // millimetres per depth unit
 };
+
+// VSD as BOP 2019 takes it: delta 15 mm, tau 0.05 to 0.5 of the diameter (and 20 mm, the SIXD
+// challenge's single tau, for the recall at VSD < 0.3).
+constexpr double kVsdDeltaMm = 15, kVsdTauMm = 20, kVsdTheta = 0.3;
 
 struct ObjectInfo {
   std::unique_ptr<PoseMetrics> metrics;
+  std::unique_ptr<VsdMetric> vsd;
   bool symmetric = false;
   double model_scale = 0;  // 0: unknown
 };
@@ -59,6 +69,10 @@ double Quantile(std::vector<double> v, double q) {
 struct Tally {
   std::vector<double> target_mssd, target_mspd, target_addx;  // per target: matched error or inf, in units of the thresholds below
   std::vector<double> target_visible;                          // per target: visib_fract
+  // Per target of an image with depth: VSD at tau = 0.05 .. 0.5 of the diameter, then at
+  // kVsdTauMm (1 where unmatched); and its visib_fract.
+  std::vector<std::vector<double>> target_vsd;
+  std::vector<double> target_vsd_visible;
   std::vector<double> det_addx, det_mspd;                      // per counted detection
   std::vector<double> add, adds, rot, trans, scale;            // matched targets
   std::vector<double> distance;                                // matched targets: |distance / true distance - 1|
@@ -95,6 +109,23 @@ nlohmann::json Summarise(const Tally& t, std::size_t images) {
   };
   double fp_mspd = 0;
   for (double e : t.det_mspd) fp_mspd += !(e <= 10.0);
+  // VSD: AR over the ten taus and thresholds 0.05 .. 0.5; recall at VSD < 0.3 with tau 20 mm.
+  double ar_vsd = 0;
+  for (std::size_t k = 0; k < 10 && !t.target_vsd.empty(); ++k)
+    for (int th = 1; th <= 10; ++th) {
+      double n = 0;
+      for (const auto& e : t.target_vsd) n += e[k] < 0.05 * th;
+      ar_vsd += n / double(t.target_vsd.size()) / 100;
+    }
+  auto recall_vsd = [&](double lo, double hi) -> nlohmann::json {
+    double n = 0, found = 0;
+    for (std::size_t i = 0; i < t.target_vsd.size(); ++i) {
+      if (t.target_vsd_visible[i] < lo || t.target_vsd_visible[i] >= hi) continue;
+      n++;
+      found += t.target_vsd[i].back() < kVsdTheta;
+    }
+    return n > 0 ? nlohmann::json(found / n) : nlohmann::json(nullptr);
+  };
   nlohmann::json j = {{"targets", t.target_mssd.size()},
                       {"detections", t.det_addx.size()},
                       {"ar_mssd", ar_mssd},
@@ -114,6 +145,14 @@ nlohmann::json Summarise(const Tally& t, std::size_t images) {
                       {"recall_mspd_10_occluded_5_25", recall_mspd(0.75, 0.95)},
                       {"recall_mspd_10_occluded_over_25", recall_mspd(0.0, 0.75)},
                       {"false_positives_mspd_10_per_100_frames", images ? 100.0 * fp_mspd / double(images) : 0.0}};
+  if (!t.target_vsd.empty()) {
+    j["ar_vsd"] = ar_vsd;
+    j["vsd_targets"] = t.target_vsd.size();
+    j["recall_vsd_03"] = recall_vsd(0.0, 2.0);
+    j["recall_vsd_03_unoccluded"] = recall_vsd(0.95, 2.0);
+    j["recall_vsd_03_occluded_5_25"] = recall_vsd(0.75, 0.95);
+    j["recall_vsd_03_occluded_over_25"] = recall_vsd(0.0, 0.75);
+  }
   if (!t.scale.empty()) {
     j["scale_error_median"] = Quantile(t.scale, 0.5);
     j["scale_error_p90"] = Quantile(t.scale, 0.9);
@@ -138,6 +177,8 @@ void Append(Tally* into, const Tally& t) {
   cat(into->target_mspd, t.target_mspd);
   cat(into->target_addx, t.target_addx);
   cat(into->target_visible, t.target_visible);
+  into->target_vsd.insert(into->target_vsd.end(), t.target_vsd.begin(), t.target_vsd.end());
+  cat(into->target_vsd_visible, t.target_vsd_visible);
   cat(into->det_addx, t.det_addx);
   cat(into->det_mspd, t.det_mspd);
   cat(into->add, t.add);
@@ -206,6 +247,7 @@ nlohmann::json Evaluate(const EvalOptions& o) {
     oi.symmetric = !m.symmetries.empty();
     oi.model_scale = info.value("model_scale", 0.0);
     oi.metrics = std::make_unique<PoseMetrics>(std::move(m));
+    oi.vsd = std::make_unique<VsdMetric>(mesh);
     objects[id] = std::move(oi);
   }
 
@@ -228,6 +270,12 @@ nlohmann::json Evaluate(const EvalOptions& o) {
       if (!cams.contains(im)) throw InputError((scene / "scene_camera.json").string() + ": image " + im + " is missing");
       const auto& k = cams[im].at("cam_K");
       img.camera = {k.at(0), k.at(4), k.at(2), k.at(5), 640, 480};
+      char depth_name[32];
+      std::snprintf(depth_name, sizeof(depth_name), "%06d.png", std::stoi(im));
+      if (fs::exists(scene / "depth" / depth_name)) {
+        img.depth = scene / "depth" / depth_name;
+        img.depth_scale = cams[im].value("depth_scale", 1.0);
+      }
       for (std::size_t i = 0; i < list.size(); ++i) {
         GtInstance g;
         g.obj_id = list[i].at("obj_id");
@@ -277,6 +325,7 @@ nlohmann::json Evaluate(const EvalOptions& o) {
       if (auto it = groups.find({key.first, key.second, obj}); it != groups.end()) dets = it->second;
       std::stable_sort(dets.begin(), dets.end(), [](const Detection* a, const Detection* b) { return a->score > b->score; });
       std::vector<std::optional<PoseErrors>> matched(gts.size());
+      std::vector<Eigen::Isometry3d> matched_pose(gts.size());
       for (const Detection* det : dets) {
         Eigen::Isometry3d est = Eigen::Isometry3d::Identity();
         est.linear() = det->R;
@@ -300,6 +349,7 @@ nlohmann::json Evaluate(const EvalOptions& o) {
           continue;
         }
         matched[best_i] = best_e;
+        matched_pose[best_i] = est;
         if (img.gt[gts[best_i]].visible < o.min_visible) continue;  // not a target: neither counted nor held against
         const double addx = (oi.symmetric ? best_e.adds_mm : best_e.add_mm) / d;
         t.det_addx.push_back(addx);
@@ -309,9 +359,27 @@ nlohmann::json Evaluate(const EvalOptions& o) {
         const double true_distance = img.gt[gts[best_i]].pose.translation().norm();
         if (true_distance > 0) t.distance.push_back(std::abs(est.translation().norm() / true_distance - 1.0));
       }
+      // The test depth, when there is one, for VSD (read once per image and object).
+      cv::Mat test_depth;
+      CameraIntrinsics depth_camera = img.camera;  // the depth image's size
+      if (!img.depth.empty()) {
+        const cv::Mat raw = cv::imread(img.depth.string(), cv::IMREAD_ANYDEPTH);
+        if (raw.empty() || raw.channels() != 1) throw InputError(img.depth.string() + ": cannot be read as a depth image");
+        raw.convertTo(test_depth, CV_32F, img.depth_scale);
+        depth_camera.width = raw.cols;
+        depth_camera.height = raw.rows;
+      }
+      std::vector<double> taus;
+      for (int k = 1; k <= 10; ++k) taus.push_back(0.05 * k * d);
+      taus.push_back(kVsdTauMm);
       for (std::size_t i = 0; i < gts.size(); ++i) {
         if (img.gt[gts[i]].visible < o.min_visible) continue;
         t.target_visible.push_back(img.gt[gts[i]].visible);
+        if (!test_depth.empty()) {
+          t.target_vsd.push_back(matched[i] ? oi.vsd->Errors(matched_pose[i], img.gt[gts[i]].pose, depth_camera, test_depth, kVsdDeltaMm, taus)
+                                            : std::vector<double>(taus.size(), 1.0));
+          t.target_vsd_visible.push_back(img.gt[gts[i]].visible);
+        }
         if (!matched[i]) {
           t.target_mssd.push_back(kInf);
           t.target_mspd.push_back(kInf);
@@ -386,6 +454,11 @@ std::string FormatEvalReport(const nlohmann::json& r) {
   os << "recall at MSPD <= 10 px: " << num(o["recall_mspd_10"], "%.3f") << " (unoccluded, seen >= 95%: " << num(o["recall_mspd_10_unoccluded"], "%.3f")
      << "; 5-25% hidden: " << num(o["recall_mspd_10_occluded_5_25"], "%.3f") << "; more hidden: " << num(o["recall_mspd_10_occluded_over_25"], "%.3f")
      << "), false positives " << num(o["false_positives_mspd_10_per_100_frames"], "%.1f") << " per 100 frames\n";
+  if (o.contains("ar_vsd")) {
+    os << "recall at VSD < 0.3 (tau 20 mm, delta 15 mm): " << num(o["recall_vsd_03"], "%.3f") << " (unoccluded: " << num(o["recall_vsd_03_unoccluded"], "%.3f")
+       << "; 5-25% hidden: " << num(o["recall_vsd_03_occluded_5_25"], "%.3f") << "; more hidden: " << num(o["recall_vsd_03_occluded_over_25"], "%.3f")
+       << "); AR_VSD " << num(o["ar_vsd"], "%.3f") << "\n";
+  }
   os << "time per frame: " << num(o["time_per_frame_s"], "%.3f") << " s\n";
   return os.str();
 }

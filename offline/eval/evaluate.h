@@ -11,7 +11,10 @@
 // and translation errors (median, 90th percentile); scale error when detections carry a scale;
 // false positives per frame; recall at MSPD <= 10 px (at 640 px width) over all targets, the
 // unoccluded ones (seen >= 95%), those 5-25% hidden and those hidden more, with the detections
-// off by more than that per 100 frames; mean time per frame.
+// off by more than that per 100 frames; mean time per frame. With the scenes' depth images
+// (depth/, depth_scale in scene_camera.json): VSD of each target's match (delta 15 mm), AR_VSD
+// (tau 0.05..0.5 of the diameter, thresholds 0.05..0.5) and recall at VSD < 0.3 with tau 20 mm
+// by the same visibility bins.
 #include <nlohmann/json.hpp>
 
 #include <filesystem>

@@ -10,6 +10,9 @@
 #include "formats/mesh_io.h"
 #include "offline/database/kitchen.h"
 #include "offline/eval/pose_metrics.h"
+#include "offline/eval/vsd.h"
+#include "offline/scenes/scene_renderer.h"
+#include "offline/views/view_sampling.h"
 #include "offline/scenes/render_scenes.h"
 #include "test_util.h"
 
@@ -66,6 +69,53 @@ TEST(PoseMetrics, KnownAnswers) {
   const auto asym = PoseMetrics(plain).Errors(turned, At(800), kCam);
   EXPECT_GT(asym.mssd_mm, 50.0);
   EXPECT_NEAR(asym.rotation_deg, 360.0 * 17 / 64, 1e-6);
+}
+
+TEST(PoseMetrics, VsdForgivesWhatTheViewHidesAndMspdDoesNot) {
+  // A mug seen from the side away from its handle (on +x, the body round the z axis): turned
+  // 25 degrees about its axis it shows the same surface; turned round, its handle faces the camera.
+  Rng rng(3);
+  const Mesh mug = kitchen::Build("mug", rng, 3);
+  ViewPose view;
+  view.longitude_rad = M_PI;
+  view.latitude_rad = 0.35;
+  view.distance_m = 0.5;
+  const CameraIntrinsics cam{525, 525, 319.5, 239.5, 640, 480};
+  Eigen::Isometry3d truth = view.camera_from_object();
+  std::vector<SceneObject> objects(1);
+  objects[0].mesh = mug;
+  const cv::Mat test_depth = SceneRenderer(std::move(objects)).Render(truth, cam, {}, 0.0, false).depth * 1000.0;
+  truth.translation() *= 1000.0;  // mm
+  // The body's axis: the mesh comes centred on its bounding box, the handle reaching out on +x.
+  Eigen::Vector3d lo = mug.vertices.front(), hi = lo;
+  for (const auto& v : mug.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  const Eigen::Vector3d axis_mm(1000.0 * (lo.x() + 0.5 * (hi.y() - lo.y())), 0, 0);
+  auto turned = [&](double deg) {
+    Eigen::Isometry3d t = truth;
+    t.translate(axis_mm);
+    t.rotate(Eigen::AngleAxisd(deg * M_PI / 180, Eigen::Vector3d::UnitZ()));
+    t.translate(-axis_mm);
+    return t;
+  };
+  ModelForMetrics m;
+  for (const auto& v : mug.vertices) m.points_mm.push_back(1000.0 * v);
+  m.diameter_mm = 120;
+  const PoseMetrics metrics(m);
+  const VsdMetric vsd(mug);
+  const std::vector<double> taus = {20.0};
+  EXPECT_NEAR(vsd.Errors(truth, truth, cam, test_depth, 15, taus)[0], 0.0, 1e-9);
+  const double hidden = vsd.Errors(turned(25), truth, cam, test_depth, 15, taus)[0];
+  const double facing = vsd.Errors(turned(180), truth, cam, test_depth, 15, taus)[0];
+  EXPECT_LT(hidden, 0.05);
+  EXPECT_GT(facing, 4 * hidden) << "the handle in view, where the truth has the body";
+  EXPECT_GT(metrics.Errors(turned(25), truth, cam).mspd_px, 10.0) << "the hidden handle's points move";
+  // Shifted 40 mm across, most of the surface is elsewhere.
+  Eigen::Isometry3d shifted = truth;
+  shifted.translation().x() += 40;
+  EXPECT_GT(vsd.Errors(shifted, truth, cam, test_depth, 15, taus)[0], 0.5);
 }
 
 TEST(Detections, BopCsvRoundTripAndLineNumberedErrors) {
@@ -160,6 +210,11 @@ TEST(Eval, ScoresDetectionsAgainstRenderedGroundTruth) {
   EXPECT_LE(all["translation_rel_p90"].get<double>(), 1.1 * off_rel);
   EXPECT_NEAR(all["time_per_frame_s"].get<double>(), 0.02, 1e-9);
   EXPECT_GT(all["ar_mssd"].get<double>(), 0.66);
+  // VSD from the scenes' depth images: the same two of three (the 40 mm one shows its surface elsewhere).
+  ASSERT_TRUE(all.contains("recall_vsd_03"));
+  EXPECT_NEAR(all["recall_vsd_03"].get<double>(), 2.0 / 3.0, 1e-9);
+  EXPECT_LT(all["ar_vsd"].get<double>(), 0.67);
+  EXPECT_GT(all["ar_vsd"].get<double>(), 0.6);
   EXPECT_TRUE(fs::exists(dir / "report.json"));
   // Unknown objects and frames are named with their line.
   dets[1].obj_id = 9;
