@@ -33,7 +33,7 @@ for model in "${models[@]}"; do
       "$mo" --log-level warn --packs "$dir/pack.h5" --calib "$set_dir/calibration/camera.yml" --input "$set_dir/test/000001/rgb" \
         --obj-id 1 $flags > "$set_dir/det$flags.jsonl"
       echo "match-online ${flags:-(defaults)}:"
-      "$pf" --log-level warn eval --gt "$set_dir" --detections "$set_dir/det$flags.jsonl" | grep -E "^(all|object)|recall at MSPD|time per"
+      "$pf" --log-level warn eval --gt "$set_dir" --detections "$set_dir/det$flags.jsonl" | grep -E "^(all|object)|recall at (MSPD|VSD)|time per"
     done
   done
 done
