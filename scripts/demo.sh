@@ -131,9 +131,10 @@ median = sorted(distance_errors)[len(distance_errors) // 2] if distance_errors e
 print(f'  the chosen object (object 1) is the mug in {at_place} of {len(frames)} frames (the true centre inside its box), '
       f'its stereo distance {100 * median:.1f}% off in the median')
 print(f'  eval of the scene model\'s own detections ({scene_model}; the other models have frames of their own;')
-print(f'  MSPD counts the handle, so a mug found at its place but turned about its up axis, the handle hidden or end-on, counts as wrong):')
+print(f'  MSPD follows every model point, so a mug found at its place but turned about its up axis, the handle hidden or end-on, counts as wrong;')
+print(f'  VSD compares the surface seen):')
 PY
-"$pf" eval --gt "$out/scene" --detections "$out/detections_scene_model.jsonl" --min-visible 0.1 | sed 's/^/  /' | tail -5 | grep -v "time per frame"
+"$pf" eval --gt "$out/scene" --detections "$out/detections_scene_model.jsonl" --min-visible 0.1 | sed 's/^/  /' | tail -6 | grep -v "time per frame"
 echo
 echo "== outputs"
 echo "  database:      $out/database (truth in truth.json)"
