@@ -134,38 +134,36 @@ int main(int argc, char** argv) {
     // One frame, as match-online matches it: whether the frame's object was found.
     auto match_frame = [&](const Frame& f, bool turns, Stages* stages) {
       SearchOptions o;
-      {
-        int levels = models.models[0].levels.back().level + 1;
-        auto t = std::chrono::steady_clock::now();
-        const auto pyramid = BuildGradientPyramid(f.image, {levels, o.min_contrast});
-        stages->pyramid += Seconds(t);
-        o.num_matches = 1;
-        double best = -1;
-        Eigen::Vector2d at(-1e9, -1e9);
-        t = std::chrono::steady_clock::now();
-        const auto matches = Search(models, pyramid, SearchOptionsForRefinement(o));
-        stages->search += Seconds(t);
-        t = std::chrono::steady_clock::now();
-        // As match-online: every match refined, the best one and its rivals refined again from
-        // their nearest views and (unless --no-up-turns) turned, the best final score kept.
-        std::vector<RefinedMatch> all = RefineForRanking(models, matches, pyramid[0], k, o.max_overlap);
-        stages->ranking += Seconds(t);
-        std::size_t chosen = 0;
-        for (std::size_t i = 0; i < all.size(); ++i) {
-          if (all[i].pose.score > best) {
-            best = all[i].pose.score;
-            chosen = i;
-          }
+      int levels = models.models[0].levels.back().level + 1;
+      auto t = std::chrono::steady_clock::now();
+      const auto pyramid = BuildGradientPyramid(f.image, {levels, o.min_contrast});
+      stages->pyramid += Seconds(t);
+      o.num_matches = 1;
+      double best = -1;
+      Eigen::Vector2d at(-1e9, -1e9);
+      t = std::chrono::steady_clock::now();
+      const auto matches = Search(models, pyramid, SearchOptionsForRefinement(o));
+      stages->search += Seconds(t);
+      t = std::chrono::steady_clock::now();
+      // As match-online: every match refined, the best one and its rivals refined again from
+      // their nearest views and (unless --no-up-turns) turned, the best final score kept.
+      std::vector<RefinedMatch> all = RefineForRanking(models, matches, pyramid[0], k, o.max_overlap);
+      stages->ranking += Seconds(t);
+      std::size_t chosen = 0;
+      for (std::size_t i = 0; i < all.size(); ++i) {
+        if (all[i].pose.score > best) {
+          best = all[i].pose.score;
+          chosen = i;
         }
-        if (best >= 0) {
-          RefinedMatch kept;
-          RefineKeptWithRivals(models, matches, [&](std::size_t i) -> const RefinedMatch& { return all[i]; }, chosen, o.max_overlap, pyramid[0], k, turns, &kept);
-          best = kept.pose.score;
-          at = k.Project(kept.pose.camera_from_object * centre);
-        }
-        stages->refine += Seconds(t);
-        return best >= 0.6 && (at - truth_px(f)).norm() <= 10;
       }
+      if (best >= 0) {
+        RefinedMatch kept;
+        RefineKeptWithRivals(models, matches, [&](std::size_t i) -> const RefinedMatch& { return all[i]; }, chosen, o.max_overlap, pyramid[0], k, turns, &kept);
+        best = kept.pose.score;
+        at = k.Project(kept.pose.camera_from_object * centre);
+      }
+      stages->refine += Seconds(t);
+      return best >= 0.6 && (at - truth_px(f)).norm() <= 10;
     };
     // The frames one after the other, or (`in_flight` > 1) as match-online's stream: up to that
     // many frames matched at once, their threads shared.
@@ -217,16 +215,15 @@ int main(int argc, char** argv) {
       }
       return Seconds(lm_start) / double(frames.size());
     };
-    // Each timing is the fastest of `repeat` passes over the frames, the four kinds of pass taking
+    // Each timing is the fastest of `repeat` passes over the frames, the five kinds of pass taking
     // turns (shared machines are noisy, and slow down for seconds at a time: each kind sees the
     // slow spells alike).
     int found1 = 0, found2 = 0, found_plain = 0, found_stream = 0;
-    double t_stream = 1e30;
-    Stages s1, s2, s_plain;
-    double t1 = 1e30, t2 = 1e30, t_plain = 1e30, t_lm = 1e30;
-    auto keep_fastest = [&](int threads, bool turns, int* found, double* fastest, Stages* stages) {
+    Stages s1, s2, s_plain, s_stream;
+    double t1 = 1e30, t2 = 1e30, t_plain = 1e30, t_stream = 1e30, t_lm = 1e30;
+    auto keep_fastest = [&](int threads, bool turns, int* found, double* fastest, Stages* stages, int in_flight = 1) {
       Stages s;
-      const double t = ours(threads, turns, found, &s);
+      const double t = ours(threads, turns, found, &s, in_flight);
       if (t < *fastest) {
         *fastest = t;
         *stages = s;
@@ -235,11 +232,7 @@ int main(int argc, char** argv) {
     for (int pass = 0; pass < repeat; ++pass) {
       keep_fastest(1, true, &found1, &t1, &s1);
       keep_fastest(2, true, &found2, &t2, &s2);
-      {
-        Stages s;
-        const double t = ours(2, true, &found_stream, &s, 2);
-        t_stream = std::min(t_stream, t);
-      }
+      keep_fastest(2, true, &found_stream, &t_stream, &s_stream, 2);
       keep_fastest(1, false, &found_plain, &t_plain, &s_plain);
       t_lm = std::min(t_lm, line2d());
     }
