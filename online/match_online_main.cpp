@@ -552,6 +552,11 @@ int Run(const Options& o) {
     const int narrowed = job.narrowed, fallbacks = job.fallbacks;
     total_time += seconds;
     cv::Mat overlay = o.overlay.empty() ? cv::Mat() : frame.clone();
+    if (!overlay.empty() && !search.narrow.region.empty()) {  // where --region let the search look, in grey
+      const cv::Rect2d& r = search.narrow.region;
+      cv::rectangle(overlay, cv::Point(int(std::lround(r.x)), int(std::lround(r.y))),
+                    cv::Point(int(std::lround(r.x + r.width)), int(std::lround(r.y + r.height))), {170, 170, 170}, 1, cv::LINE_AA);
+    }
     for (std::size_t fi = 0; fi < found.size(); ++fi) {
       const std::size_t pi = found[fi].pack;
       const Match& m = found[fi].m;
