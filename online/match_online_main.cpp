@@ -323,6 +323,9 @@ int Run(const Options& o) {
   for (const auto& p : o.packs) {
     packs.push_back(std::make_unique<SearchModels>(ReadViewPack(p), p.string()));
     pack_names.push_back(p.string());
+    if (search.narrow.narrows_views() && ViewsWithin(*packs.back(), search.narrow) == 0) {
+      PF_LOG_WARN("{}: none of its views lies inside --pose-range {}; it will find nothing", p.string(), o.pose_range.string());
+    }
   }
   // The pyramid every frame needs: down to the coarsest level any pack stores. And each pack's
   // first model in the numbering of obj_ids.

@@ -1096,4 +1096,12 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
   return out;
 }
 
+std::size_t ViewsWithin(const SearchModels& models, const SearchOptions::PoseNarrowing& narrowing) {
+  std::size_t n = 0;
+  for (const auto& m : models.models) {
+    for (const auto& v : m.levels.front().views) n += !narrowing.narrows_views() || ViewAllowed(v, narrowing);
+  }
+  return n;
+}
+
 }  // namespace protofind

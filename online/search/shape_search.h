@@ -199,4 +199,8 @@ double ScoreAtWithoutSimd(const SearchModels::FeatureColumns& features, const Gr
 void ScanPeaks(const std::uint16_t* score, std::size_t stride, int cols, int rows, int x_lo, int x_hi, int y_lo, int y_hi, int threshold, bool simd,
                std::vector<std::pair<int, int>>* out);
 
+// How many of the finest stored views of `models` lie inside the narrowing's distance, direction
+// and longitude / latitude ranges (all of them when it narrows none).
+std::size_t ViewsWithin(const SearchModels& models, const SearchOptions::PoseNarrowing& narrowing);
+
 }  // namespace protofind

@@ -409,6 +409,9 @@ TEST(MatchOnline, RegionAndPoseRangeNarrowTheSearch) {
   };
   EXPECT_EQ(strip(detections(range("same_range.yaml", 0.45, 0.6))), strip(all));
   EXPECT_TRUE(detections(range("far_range.yaml", 0.8, 0.9)).empty());
+  const auto far = testing::RunCommand(d.mo.substr(0, d.mo.find(" --log-level")) + " --packs " + (d.dir / "pack.h5").string() + " --calib " +
+                                       (d.dir / "bop/calibration/camera.yml").string() + " --input " + image + range("far_range.yaml", 0.8, 0.9));
+  EXPECT_NE(far.output.find("none of its views lies inside --pose-range"), std::string::npos) << far.output;
   const auto r = testing::RunCommand(args + range("same_range.yaml", 0.45, 0.6));
   const auto run = Lines(r.output, "run");
   ASSERT_EQ(run.size(), 1u);

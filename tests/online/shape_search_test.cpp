@@ -187,6 +187,7 @@ TEST(ShapeSearch, NarrowingKeepsTheMatchesInsideItsRegionAndViewRanges) {
   // Within the pack's whole pose range: nothing changes.
   SearchOptions whole = o;
   whole.narrow = SearchOptions::PoseNarrowing::Within(f.range);
+  EXPECT_EQ(ViewsWithin(models, whole.narrow), views.size());
   const std::vector<Match> same = Search(models, pyramid, whole);
   ASSERT_EQ(same.size(), all.size());
   for (std::size_t i = 0; i < all.size(); ++i) EXPECT_EQ(same[i].view, all[i].view);
@@ -217,6 +218,10 @@ TEST(ShapeSearch, NarrowingKeepsTheMatchesInsideItsRegionAndViewRanges) {
     n.narrow.distance_max_m = c.d_hi;
     const std::vector<Match> inside = Search(models, pyramid, n);
     EXPECT_FALSE(inside.empty()) << c.name;
+    std::size_t within = 0;
+    for (const auto& v : views) within += c.inside(v);
+    EXPECT_EQ(ViewsWithin(models, n.narrow), within) << c.name;
+    EXPECT_LT(within, views.size()) << c.name;
     for (const Match& m : inside) EXPECT_TRUE(c.inside(views[std::size_t(m.view)])) << c.name << ": view " << m.view;
     // The unnarrowed search found views outside (or the case tests nothing).
     bool outside = false;
