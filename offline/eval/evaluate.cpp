@@ -73,6 +73,7 @@ struct Tally {
   // kVsdTauMm (1 where unmatched); and its visib_fract.
   std::vector<std::vector<double>> target_vsd;
   std::vector<double> target_vsd_visible;
+  std::vector<double> det_vsd;  // per counted detection of an image with depth: VSD at kVsdTauMm (1 where unmatched)
   std::vector<double> det_addx, det_mspd;                      // per counted detection
   std::vector<double> add, adds, rot, trans, scale;            // matched targets
   std::vector<double> distance;                                // matched targets: |distance / true distance - 1|
@@ -152,6 +153,9 @@ nlohmann::json Summarise(const Tally& t, std::size_t images) {
     j["recall_vsd_03_unoccluded"] = recall_vsd(0.95, 2.0);
     j["recall_vsd_03_occluded_5_25"] = recall_vsd(0.75, 0.95);
     j["recall_vsd_03_occluded_over_25"] = recall_vsd(0.0, 0.75);
+    double fp_vsd = 0;
+    for (double e : t.det_vsd) fp_vsd += !(e < kVsdTheta);
+    j["false_positives_vsd_03_per_100_frames"] = images ? 100.0 * fp_vsd / double(images) : 0.0;
   }
   if (!t.scale.empty()) {
     j["scale_error_median"] = Quantile(t.scale, 0.5);
@@ -178,6 +182,7 @@ void Append(Tally* into, const Tally& t) {
   cat(into->target_addx, t.target_addx);
   cat(into->target_visible, t.target_visible);
   into->target_vsd.insert(into->target_vsd.end(), t.target_vsd.begin(), t.target_vsd.end());
+  cat(into->det_vsd, t.det_vsd);
   cat(into->target_vsd_visible, t.target_vsd_visible);
   cat(into->det_addx, t.det_addx);
   cat(into->det_mspd, t.det_mspd);
@@ -345,6 +350,7 @@ nlohmann::json Evaluate(const EvalOptions& o) {
         if (best_i == gts.size()) {  // nothing left to match: a false positive
           t.det_addx.push_back(kInf);
           t.det_mspd.push_back(kInf);
+          if (!img.depth.empty()) t.det_vsd.push_back(1.0);
           t.fp++;
           continue;
         }
@@ -379,6 +385,7 @@ nlohmann::json Evaluate(const EvalOptions& o) {
           t.target_vsd.push_back(matched[i] ? oi.vsd->Errors(matched_pose[i], img.gt[gts[i]].pose, depth_camera, test_depth, kVsdDeltaMm, taus)
                                             : std::vector<double>(taus.size(), 1.0));
           t.target_vsd_visible.push_back(img.gt[gts[i]].visible);
+          if (matched[i]) t.det_vsd.push_back(t.target_vsd.back().back());  // its detection, counted once
         }
         if (!matched[i]) {
           t.target_mssd.push_back(kInf);
@@ -457,7 +464,7 @@ std::string FormatEvalReport(const nlohmann::json& r) {
   if (o.contains("ar_vsd")) {
     os << "recall at VSD < 0.3 (tau 20 mm, delta 15 mm): " << num(o["recall_vsd_03"], "%.3f") << " (unoccluded: " << num(o["recall_vsd_03_unoccluded"], "%.3f")
        << "; 5-25% hidden: " << num(o["recall_vsd_03_occluded_5_25"], "%.3f") << "; more hidden: " << num(o["recall_vsd_03_occluded_over_25"], "%.3f")
-       << "); AR_VSD " << num(o["ar_vsd"], "%.3f") << "\n";
+       << "), false positives " << num(o["false_positives_vsd_03_per_100_frames"], "%.1f") << " per 100 frames; AR_VSD " << num(o["ar_vsd"], "%.3f") << "\n";
   }
   os << "time per frame: " << num(o["time_per_frame_s"], "%.3f") << " s\n";
   return os.str();

@@ -213,6 +213,7 @@ TEST(Eval, ScoresDetectionsAgainstRenderedGroundTruth) {
   // VSD from the scenes' depth images: the same two of three (the 40 mm one shows its surface elsewhere).
   ASSERT_TRUE(all.contains("recall_vsd_03"));
   EXPECT_NEAR(all["recall_vsd_03"].get<double>(), 2.0 / 3.0, 1e-9);
+  EXPECT_NEAR(all["false_positives_vsd_03_per_100_frames"].get<double>(), 200.0 / 3.0, 1e-9) << "the 40 mm one and the false alarm";
   EXPECT_LT(all["ar_vsd"].get<double>(), 0.67);
   EXPECT_GT(all["ar_vsd"].get<double>(), 0.6);
   EXPECT_TRUE(fs::exists(dir / "report.json"));
