@@ -14,7 +14,7 @@
 // off by more than that per 100 frames; mean time per frame. With the scenes' depth images
 // (depth/, depth_scale in scene_camera.json): VSD of each target's match (delta 15 mm), AR_VSD
 // (tau 0.05..0.5 of the diameter, thresholds 0.05..0.5) and recall at VSD < 0.3 with tau 20 mm
-// by the same visibility bins.
+// by the same visibility bins, with the detections off by more per 100 frames.
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
