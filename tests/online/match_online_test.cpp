@@ -370,6 +370,18 @@ TEST(MatchOnline, TrackingNarrowsTheSearchAndASignalEndsTheLoopWithASummary) {
   EXPECT_LT(stopped[0]["frames"].get<int>(), 20);
   EXPECT_GT(stopped[0]["frames"].get<int>(), 0);
   EXPECT_TRUE(fs::exists(d.dir / "stopped.csv"));
+  // The same with two frames in flight: the frames in flight are finished and written, in order.
+  const std::string jsonl2 = (d.dir / "stopped2.jsonl").string();
+  r = testing::RunCommand("(" + args + " --threads 2 --frames-in-flight 2 > " + jsonl2 + " & pid=$!; for i in $(seq 600); do grep -q '\"type\":\"frame\"' " +
+                          jsonl2 + " 2>/dev/null && break; sleep 0.05; done; kill -INT $pid; wait $pid)");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  const std::string out2 = ReadFileBytes(d.dir / "stopped2.jsonl");
+  const auto stopped2 = Lines(out2, "summary");
+  ASSERT_EQ(stopped2.size(), 1u);
+  EXPECT_TRUE(stopped2[0]["interrupted"].get<bool>());
+  const auto frames2 = Lines(out2, "frame");
+  EXPECT_EQ(int(frames2.size()), stopped2[0]["frames"].get<int>());
+  for (std::size_t i = 0; i < frames2.size(); ++i) EXPECT_EQ(frames2[i]["frame"].get<int>(), int(i));
 }
 
 TEST(MatchOnline, RegionAndPoseRangeNarrowTheSearch) {
