@@ -12,6 +12,8 @@ namespace fs = std::filesystem;
 
 namespace protofind {
 
+cv::Mat CameraMatrix(const CameraIntrinsics& c) { return (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1); }
+
 bool CameraCalibration::has_distortion() const {
   for (double d : distortion) {
     if (d != 0) return true;

@@ -10,6 +10,7 @@
 // Missing or malformed fields (a distortion of a length OpenCV's models do not have, a
 // distortion model other than those) give an InputError naming the file and the field.
 #include <Eigen/Core>
+#include <opencv2/core.hpp>
 #include <filesystem>
 #include <optional>
 #include <utility>
@@ -18,6 +19,9 @@
 #include "common/camera.h"
 
 namespace protofind {
+
+// The 3x3 camera matrix of `c` as OpenCV's calibration functions take it (CV_64F).
+cv::Mat CameraMatrix(const CameraIntrinsics& c);
 
 struct CameraCalibration {
   CameraIntrinsics camera;

@@ -20,6 +20,7 @@
 #include <future>
 #include <iostream>
 #include <memory>
+#include <tuple>
 
 #include "common/cli.h"
 #include "common/error.h"
@@ -205,20 +206,16 @@ SearchOptions TrackingOptions(const SearchOptions& base, const PackTrack& t, con
     // always inside the window whatever the refinement did.
     const auto& view = models.models[std::size_t(model)].levels.front().views[std::size_t(m.view)];
     const Eigen::Vector3d eye = view.camera_from_object.inverse().translation();
-    n.distance_min_m = 0.9 * view.distance_m;
-    n.distance_max_m = 1.1 * view.distance_m;
-    if (given.distance_max_m > 0) {
-      n.distance_min_m = std::max(n.distance_min_m, given.distance_min_m);
-      n.distance_max_m = std::min(n.distance_max_m, given.distance_max_m);
-    }
+    // [lo, hi] inside the given range when there is one (`given_on`).
+    auto inside_given = [](double lo, double hi, bool given_on, double given_lo, double given_hi) {
+      return given_on ? std::make_pair(std::max(lo, given_lo), std::min(hi, given_hi)) : std::make_pair(lo, hi);
+    };
+    std::tie(n.distance_min_m, n.distance_max_m) =
+        inside_given(0.9 * view.distance_m, 1.1 * view.distance_m, given.distance_max_m > 0, given.distance_min_m, given.distance_max_m);
     n.view_direction = eye.normalized();
     n.max_view_angle_rad = 0.1 * M_PI;
-    n.roll_min_rad = m.rotation_rad - 0.1 * M_PI;
-    n.roll_max_rad = m.rotation_rad + 0.1 * M_PI;
-    if (given.roll_min_rad != 0 || given.roll_max_rad != 0) {
-      n.roll_min_rad = std::max(n.roll_min_rad, given.roll_min_rad);
-      n.roll_max_rad = std::min(n.roll_max_rad, given.roll_max_rad);
-    }
+    std::tie(n.roll_min_rad, n.roll_max_rad) = inside_given(m.rotation_rad - 0.1 * M_PI, m.rotation_rad + 0.1 * M_PI,
+                                                            given.roll_min_rad != 0 || given.roll_max_rad != 0, given.roll_min_rad, given.roll_max_rad);
   }
   return s;
 }
@@ -703,7 +700,7 @@ int Run(const Options& o) {
   };
   // The three stages of the loop. A frame that cannot be read or checked (or matched) carries
   // its error to its turn to be written, so that the frames before it are written first.
-  bool ended = false;  // the source ended, a signal came, or a frame could not be read
+  bool ended = false;  // a frame could not be read or checked: nothing after it is read
   using Job = std::shared_ptr<FrameJob>;
   auto read_stage = [&](tbb::flow_control& fc) -> Job {
     if (ended || StopRequested().load()) {

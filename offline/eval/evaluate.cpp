@@ -44,6 +44,7 @@ struct Image {
 // VSD as BOP 2019 takes it: delta 15 mm, tau 0.05 to 0.5 of the diameter (and 20 mm, the SIXD
 // challenge's single tau, for the recall at VSD < 0.3).
 constexpr double kVsdDeltaMm = 15, kVsdTauMm = 20, kVsdTheta = 0.3;
+constexpr std::size_t kVsdTaus = 11;  // the ten of AR_VSD, then kVsdTauMm
 
 struct ObjectInfo {
   std::unique_ptr<PoseMetrics> metrics;
@@ -69,9 +70,9 @@ double Quantile(std::vector<double> v, double q) {
 struct Tally {
   std::vector<double> target_mssd, target_mspd, target_addx;  // per target: matched error or inf, in units of the thresholds below
   std::vector<double> target_visible;                          // per target: visib_fract
-  // Per target of an image with depth: VSD at tau = 0.05 .. 0.5 of the diameter, then at
-  // kVsdTauMm (1 where unmatched); and its visib_fract.
-  std::vector<std::vector<double>> target_vsd;
+  // Per tau (0.05 .. 0.5 of the diameter, then kVsdTauMm), per target of an image with depth: its
+  // VSD (1 where unmatched); and the target's visib_fract.
+  std::vector<std::vector<double>> target_vsd = std::vector<std::vector<double>>(kVsdTaus);
   std::vector<double> target_vsd_visible;
   std::vector<double> det_vsd;  // per counted detection of an image with depth: VSD at kVsdTauMm (1 where unmatched)
   std::vector<double> det_addx, det_mspd;                      // per counted detection
@@ -98,35 +99,31 @@ nlohmann::json Summarise(const Tally& t, std::size_t images) {
     for (double x : v) s += x;
     return v.empty() ? std::nan("") : s / double(v.size());
   };
-  // Recall at MSPD <= 10 px (at 640 px width) over the targets seen at least `lo` and less than `hi`.
-  auto recall_mspd = [&](double lo, double hi) -> nlohmann::json {
+  // Over the targets seen at least `lo` and less than `hi`, the share whose error is `within`;
+  // and the counted detections that are not.
+  auto recall = [](const std::vector<double>& errors, const std::vector<double>& visible, auto within, double lo, double hi) -> nlohmann::json {
     double n = 0, found = 0;
-    for (std::size_t i = 0; i < t.target_mspd.size(); ++i) {
-      if (t.target_visible[i] < lo || t.target_visible[i] >= hi) continue;
+    for (std::size_t i = 0; i < errors.size(); ++i) {
+      if (visible[i] < lo || visible[i] >= hi) continue;
       n++;
-      found += t.target_mspd[i] <= 10.0;
+      found += within(errors[i]);
     }
     return n > 0 ? nlohmann::json(found / n) : nlohmann::json(nullptr);
   };
-  double fp_mspd = 0;
-  for (double e : t.det_mspd) fp_mspd += !(e <= 10.0);
-  // VSD: AR over the ten taus and thresholds 0.05 .. 0.5; recall at VSD < 0.3 with tau 20 mm.
+  auto off = [](const std::vector<double>& errors, auto within) {
+    double n = 0;
+    for (double e : errors) n += !within(e);
+    return n;
+  };
+  const auto mspd_ok = [](double e) { return e <= 10.0; };  // px at 640 px width
+  const auto vsd_ok = [](double e) { return e < kVsdTheta; };
+  auto recall_mspd = [&](double lo, double hi) { return recall(t.target_mspd, t.target_visible, mspd_ok, lo, hi); };
+  auto recall_vsd = [&](double lo, double hi) { return recall(t.target_vsd.back(), t.target_vsd_visible, vsd_ok, lo, hi); };
+  const double fp_mspd = off(t.det_mspd, mspd_ok);
+  // AR_VSD over the ten taus and thresholds 0.05 .. 0.5.
   double ar_vsd = 0;
-  for (std::size_t k = 0; k < 10 && !t.target_vsd.empty(); ++k)
-    for (int th = 1; th <= 10; ++th) {
-      double n = 0;
-      for (const auto& e : t.target_vsd) n += e[k] < 0.05 * th;
-      ar_vsd += n / double(t.target_vsd.size()) / 100;
-    }
-  auto recall_vsd = [&](double lo, double hi) -> nlohmann::json {
-    double n = 0, found = 0;
-    for (std::size_t i = 0; i < t.target_vsd.size(); ++i) {
-      if (t.target_vsd_visible[i] < lo || t.target_vsd_visible[i] >= hi) continue;
-      n++;
-      found += t.target_vsd[i].back() < kVsdTheta;
-    }
-    return n > 0 ? nlohmann::json(found / n) : nlohmann::json(nullptr);
-  };
+  for (std::size_t k = 0; k + 1 < kVsdTaus; ++k)
+    for (int th = 1; th <= 10; ++th) ar_vsd += share(t.target_vsd[k], 0.05 * th) / 100;
   nlohmann::json j = {{"targets", t.target_mssd.size()},
                       {"detections", t.det_addx.size()},
                       {"ar_mssd", ar_mssd},
@@ -146,16 +143,14 @@ nlohmann::json Summarise(const Tally& t, std::size_t images) {
                       {"recall_mspd_10_occluded_5_25", recall_mspd(0.75, 0.95)},
                       {"recall_mspd_10_occluded_over_25", recall_mspd(0.0, 0.75)},
                       {"false_positives_mspd_10_per_100_frames", images ? 100.0 * fp_mspd / double(images) : 0.0}};
-  if (!t.target_vsd.empty()) {
+  if (!t.target_vsd_visible.empty()) {
     j["ar_vsd"] = ar_vsd;
-    j["vsd_targets"] = t.target_vsd.size();
+    j["vsd_targets"] = t.target_vsd_visible.size();
     j["recall_vsd_03"] = recall_vsd(0.0, 2.0);
     j["recall_vsd_03_unoccluded"] = recall_vsd(0.95, 2.0);
     j["recall_vsd_03_occluded_5_25"] = recall_vsd(0.75, 0.95);
     j["recall_vsd_03_occluded_over_25"] = recall_vsd(0.0, 0.75);
-    double fp_vsd = 0;
-    for (double e : t.det_vsd) fp_vsd += !(e < kVsdTheta);
-    j["false_positives_vsd_03_per_100_frames"] = images ? 100.0 * fp_vsd / double(images) : 0.0;
+    j["false_positives_vsd_03_per_100_frames"] = images ? 100.0 * off(t.det_vsd, vsd_ok) / double(images) : 0.0;
   }
   if (!t.scale.empty()) {
     j["scale_error_median"] = Quantile(t.scale, 0.5);
@@ -181,7 +176,7 @@ void Append(Tally* into, const Tally& t) {
   cat(into->target_mspd, t.target_mspd);
   cat(into->target_addx, t.target_addx);
   cat(into->target_visible, t.target_visible);
-  into->target_vsd.insert(into->target_vsd.end(), t.target_vsd.begin(), t.target_vsd.end());
+  for (std::size_t k = 0; k < kVsdTaus; ++k) cat(into->target_vsd[k], t.target_vsd[k]);
   cat(into->det_vsd, t.det_vsd);
   cat(into->target_vsd_visible, t.target_vsd_visible);
   cat(into->det_addx, t.det_addx);
@@ -318,6 +313,16 @@ nlohmann::json Evaluate(const EvalOptions& o) {
          it != groups.end() && std::get<0>(it->first) == key.first && std::get<1>(it->first) == key.second; ++it) {
       ids.insert(std::get<2>(it->first));
     }
+    // The test depth, when there is one, for VSD.
+    cv::Mat test_depth;
+    CameraIntrinsics depth_camera = img.camera;  // the depth image's size
+    if (!img.depth.empty()) {
+      const cv::Mat raw = cv::imread(img.depth.string(), cv::IMREAD_ANYDEPTH);
+      if (raw.empty() || raw.channels() != 1) throw InputError(img.depth.string() + ": cannot be read as a depth image");
+      raw.convertTo(test_depth, CV_32F, img.depth_scale);
+      depth_camera.width = raw.cols;
+      depth_camera.height = raw.rows;
+    }
     for (int obj : ids) {
       const ObjectInfo& oi = objects.at(obj);
       const double d = oi.metrics->model().diameter_mm;
@@ -365,16 +370,6 @@ nlohmann::json Evaluate(const EvalOptions& o) {
         const double true_distance = img.gt[gts[best_i]].pose.translation().norm();
         if (true_distance > 0) t.distance.push_back(std::abs(est.translation().norm() / true_distance - 1.0));
       }
-      // The test depth, when there is one, for VSD (read once per image and object).
-      cv::Mat test_depth;
-      CameraIntrinsics depth_camera = img.camera;  // the depth image's size
-      if (!img.depth.empty()) {
-        const cv::Mat raw = cv::imread(img.depth.string(), cv::IMREAD_ANYDEPTH);
-        if (raw.empty() || raw.channels() != 1) throw InputError(img.depth.string() + ": cannot be read as a depth image");
-        raw.convertTo(test_depth, CV_32F, img.depth_scale);
-        depth_camera.width = raw.cols;
-        depth_camera.height = raw.rows;
-      }
       std::vector<double> taus;
       for (int k = 1; k <= 10; ++k) taus.push_back(0.05 * k * d);
       taus.push_back(kVsdTauMm);
@@ -382,10 +377,11 @@ nlohmann::json Evaluate(const EvalOptions& o) {
         if (img.gt[gts[i]].visible < o.min_visible) continue;
         t.target_visible.push_back(img.gt[gts[i]].visible);
         if (!test_depth.empty()) {
-          t.target_vsd.push_back(matched[i] ? oi.vsd->Errors(matched_pose[i], img.gt[gts[i]].pose, depth_camera, test_depth, kVsdDeltaMm, taus)
-                                            : std::vector<double>(taus.size(), 1.0));
+          const std::vector<double> e = matched[i] ? oi.vsd->Errors(matched_pose[i], img.gt[gts[i]].pose, depth_camera, test_depth, kVsdDeltaMm, taus)
+                                                   : std::vector<double>(taus.size(), 1.0);
+          for (std::size_t k = 0; k < kVsdTaus; ++k) t.target_vsd[k].push_back(e[k]);
           t.target_vsd_visible.push_back(img.gt[gts[i]].visible);
-          if (matched[i]) t.det_vsd.push_back(t.target_vsd.back().back());  // its detection, counted once
+          if (matched[i]) t.det_vsd.push_back(e.back());  // its detection, counted once
         }
         if (!matched[i]) {
           t.target_mssd.push_back(kInf);

@@ -15,6 +15,7 @@
 #include "common/progress.h"
 #include "common/random.h"
 #include "common/version.h"
+#include "formats/calibration.h"
 #include "formats/mesh_io.h"
 #include "formats/pose_range_io.h"
 #include "offline/align/surface_distance.h"
@@ -144,7 +145,7 @@ cv::Mat Develop(const cv::Mat& linear, const RenderScenesOptions& o, std::uint64
 
 void WriteCalibration(const fs::path& dir, const CameraIntrinsics& k, bool stereo, double baseline_m) {
   EnsureDirectory(dir);
-  const cv::Mat K = (cv::Mat_<double>(3, 3) << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
+  const cv::Mat K = CameraMatrix(k);
   const cv::Mat D = cv::Mat::zeros(1, 5, CV_64F);
   auto write = [&](const fs::path& path, auto&& body) {
     AtomicOutput out(path);

@@ -10,7 +10,7 @@
 namespace protofind {
 
 Undistorter::Undistorter(const CameraCalibration& c) : size_(c.camera.width, c.camera.height) {
-  const cv::Mat k = (cv::Mat_<double>(3, 3) << c.camera.fx, 0, c.camera.cx, 0, c.camera.fy, c.camera.cy, 0, 0, 1);
+  const cv::Mat k = CameraMatrix(c.camera);
   const cv::Mat d(c.distortion, true);
   if (c.fisheye) {
     cv::fisheye::initUndistortRectifyMap(k, d, cv::Mat::eye(3, 3, CV_64F), k, size_, CV_32FC1, map_x_, map_y_);

@@ -66,10 +66,8 @@ struct SearchOptions {
     // latitude above its xy-plane).
     bool box = false;
     double longitude_min_rad = 0, longitude_max_rad = 0, latitude_min_rad = 0, latitude_max_rad = 0;
-    bool active() const {
-      return !region.empty() || distance_max_m > 0 || max_view_angle_rad > 0 || roll_min_rad != 0 || roll_max_rad != 0 || box;
-    }
     bool narrows_views() const { return distance_max_m > 0 || max_view_angle_rad > 0 || box; }
+    bool active() const { return !region.empty() || roll_min_rad != 0 || roll_max_rad != 0 || narrows_views(); }
     // To the views and rolls of a pose range (its longitudes, latitudes, distances and rolls;
     // not its camera).
     static PoseNarrowing Within(const PoseRange& range);

@@ -18,8 +18,6 @@ cv::Mat ToCv(const Eigen::MatrixXd& m) {
   return c;
 }
 
-cv::Mat CameraMatrix(const CameraIntrinsics& c) { return (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1); }
-
 }  // namespace
 
 StereoRectifier::StereoRectifier(const StereoCalibration& s, cv::Size size) : size_(size) {

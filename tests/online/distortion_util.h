@@ -10,7 +10,7 @@
 namespace protofind::testing {
 
 inline cv::Mat Distorted(const cv::Mat& pinhole, const CameraCalibration& c) {
-  const cv::Mat k = (cv::Mat_<double>(3, 3) << c.camera.fx, 0, c.camera.cx, 0, c.camera.fy, c.camera.cy, 0, 0, 1);
+  const cv::Mat k = CameraMatrix(c.camera);
   std::vector<cv::Point2f> at;
   for (int y = 0; y < pinhole.rows; ++y)
     for (int x = 0; x < pinhole.cols; ++x) at.emplace_back(float(x), float(y));
