@@ -192,9 +192,11 @@ constexpr std::size_t kTurnFitPoints = 120;
 constexpr double kTurnShortfall = 0.05;
 
 // One round of RefineTurns, turning about `centre` (object frame): whether a turn replaced `r`
-// (an angle of 0 among `turns` is the control: no turn, which replaces nothing).
+// (an angle of 0 among `turns` is the control: no turn, which replaces nothing). `*near_gap`
+// gets the best subset score of the round's refined up turns of at most kNearUpTurnRad less the
+// score of `r` as the round found it (-1 when none was refined).
 bool TurnRound(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Vector3d& centre,
-               RefinedMatch* r, const std::vector<ObjectTurn>& object_turns, const RefineOptions& options) {
+               RefinedMatch* r, const std::vector<ObjectTurn>& object_turns, const RefineOptions& options, double* near_gap) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
   // Each turn placed sideways where an even subset of its edge points (kTurnFitPoints) fits best
   // (the turn is about the middle of the bounding box, which a handle pulls off the body's axis,
@@ -230,6 +232,13 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
     RefinedMatch& t = turns[refined[j]];
     t.pose = RefinePose(subset(refined[j], kTurnRefinePoints), level, k, t.pose.camera_from_object, options);
   });
+  *near_gap = -1;
+  for (std::size_t i = 0; i < turns.size(); ++i) {
+    const ObjectTurn& t = object_turns[i];
+    if (t.kind == ObjectTurn::Kind::kUp && !t.none() && std::abs(t.amount) <= kNearUpTurnRad && turns[i].pose.score >= 0) {
+      *near_gap = std::max(*near_gap, turns[i].pose.score - r->pose.score);
+    }
+  }
   std::size_t best = 0;
   for (std::size_t i = 1; i < turns.size(); ++i) {  // in order: the first of equal scores, whatever the thread count
     if (turns[i].pose.score > turns[best].pose.score) best = i;
@@ -276,7 +285,8 @@ Eigen::Isometry3d TurnedPose(const Eigen::Isometry3d& pose, const Eigen::Vector3
 }
 
 void RefineTurns(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
-                 const std::vector<ObjectTurn>& turns, const RefineOptions& options, int max_rounds) {
+                 const std::vector<ObjectTurn>& turns, const RefineOptions& options, int max_rounds, double* near_gap) {
+  double gap = -1;
   // Each round may move the pose sideways by up to kTurnReachPx, all of them together by twice
   // that: a model that fits nowhere here would walk round by round onto whatever fits it better
   // nearby. (Every view of a model looks at the same centre.)
@@ -290,12 +300,59 @@ void RefineTurns(const SearchModels& models, int model, const GradientLevel& lev
   with_control.insert(with_control.end(), turns.begin(), turns.end());
   for (int round = 0; round < max_rounds; ++round) {
     RefinedMatch before = *r;
-    if (!TurnRound(models, model, level, k, centre, r, round == 0 ? turns : with_control, options)) break;
+    if (!TurnRound(models, model, level, k, centre, r, round == 0 ? turns : with_control, options, &gap)) break;
     if ((k.Project(r->pose.camera_from_object * centre) - anchor).norm() > 2 * kTurnReachPx) {
       *r = std::move(before);
       break;
     }
   }
+  if (near_gap != nullptr) *near_gap = gap;
+}
+
+void SettleUpAngle(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r) {
+  const auto& views = models.models[std::size_t(model)].levels.front().views;
+  const Eigen::Vector3d centre = views[std::size_t(r->view)].centre_m();
+  // Every angle placed sideways as a round's turns are (its view's even subset; 0 is the pose as
+  // it stands, placed the same way), ranked by that fit; the best few and 0 refined briefly.
+  std::vector<double> angles;
+  for (int deg = -kSettleReachDeg; deg <= kSettleReachDeg; deg += kSettleStepDeg) angles.push_back(deg * M_PI / 180);
+  std::vector<Eigen::Isometry3d> placed(angles.size());
+  std::vector<double> fit(angles.size()), score(angles.size(), -1);
+  std::vector<double> rolls(angles.size());
+  std::vector<int> view_of(angles.size());
+  tbb::parallel_for(std::size_t(0), angles.size(), [&](std::size_t i) {
+    const Eigen::Isometry3d turned = TurnedPose(r->pose.camera_from_object, centre, {ObjectTurn::Kind::kUp, angles[i]});
+    view_of[i] = NearestView(models, model, turned, &rolls[i]);
+    placed[i] = PlaceSideways(ViewEdgePoints(views[std::size_t(view_of[i])].features, rolls[i], kTurnFitPoints), level, k, turned, kTurnReachPx, &fit[i]);
+  });
+  std::vector<std::size_t> order(angles.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return fit[a] > fit[b]; });
+  std::vector<std::size_t> tried;
+  for (std::size_t j = 0; j < order.size(); ++j) {
+    if (j < kSettleRefined || angles[order[j]] == 0) tried.push_back(order[j]);
+  }
+  RefineOptions brief;
+  brief.iterations = kSettleIterations;
+  tbb::parallel_for(std::size_t(0), tried.size(), [&](std::size_t j) {
+    const std::size_t i = tried[j];
+    const RefinedPose p = RefinePose(ViewEdgePoints(views[std::size_t(view_of[i])].features, rolls[i], kTurnRefinePoints), level, k, placed[i], brief);
+    placed[i] = p.camera_from_object;
+    score[i] = p.score;
+  });
+  std::size_t best = 0, unturned = 0;
+  for (std::size_t i = 0; i < angles.size(); ++i) {  // in order: the first of equal scores
+    if (angles[i] == 0) unturned = i;
+    if (score[i] > score[best]) best = i;
+  }
+  if (angles[best] == 0 || score[best] < score[unturned] + kSettleLead) return;
+  RefinedMatch t;
+  double roll = 0;
+  t.view = NearestView(models, model, placed[best], &roll);
+  t.points = ViewEdgePoints(views[std::size_t(t.view)], roll);
+  t.pose = RefinePose(t.points, level, k, placed[best]);
+  RefineFromNearestViews(models, model, level, k, &t);
+  if (t.pose.score > r->pose.score + kSettleLead) *r = std::move(t);
 }
 
 RefineOptions PolishOptions() {
@@ -317,7 +374,10 @@ void RefineKeptMatchUnpolished(const SearchModels& models, int model, const Grad
     r->on_subset = false;
   }
   RefineFromNearestViews(models, model, level, k, r);
-  if (up_turns) RefineTurns(models, model, level, k, r, KeptMatchTurns());
+  if (!up_turns) return;
+  double near_gap = -1;
+  RefineTurns(models, model, level, k, r, KeptMatchTurns(), {}, kTurnRounds, &near_gap);
+  if (near_gap >= -kSettleGate) SettleUpAngle(models, model, level, k, r);
 }
 
 // The pose reported: polished from where it stands, with interpolated edges and Tukey's c

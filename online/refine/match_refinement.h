@@ -103,9 +103,38 @@ bool TurnReplaces(const RefinedMatch& turned, const RefinedMatch& current);
 // rounds together move the object at most two reaches (24 px) across the image. Table-top objects
 // turn about the up axis, and the parts that tell the turn (a mug's handle) are few of the edge
 // points: a local refinement does not move them across, and the score of a turned pose tells.
+// With `near_gap`: the best score (on its refined subset) of the last round's up turns of at most
+// kNearUpTurnRad less the score of the pose as that round found it; -1 when it refined none.
 constexpr int kTurnRounds = 5;
+constexpr double kNearUpTurnRad = 16 * M_PI / 180;
 void RefineTurns(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
-                 const std::vector<ObjectTurn>& turns, const RefineOptions& options = {}, int max_rounds = kTurnRounds);
+                 const std::vector<ObjectTurn>& turns, const RefineOptions& options = {}, int max_rounds = kTurnRounds, double* near_gap = nullptr);
+
+// The up-axis angle settled between the turns' 8-degree steps. About the up axis the refinement
+// holds a mug only within about 2 degrees of its true angle: further off, the handle's edges lie
+// beyond Tukey's c and the body's do not tell the angle, so it stays where it starts (the
+// unoccluded generated mug of the recall bench, frame 18: started 4.5, 6.5 and 8.5 degrees off it
+// ended 5.7, 6.6 and 9.6 off scoring 0.82 against 0.87 at the truth, reached from 0.5-3.6 off).
+// So the pose turned by every kSettleStepDeg to +-kSettleReachDeg, each placed sideways as the
+// turns are and ranked by that fit; the kSettleRefined best and the unturned one refined for
+// kSettleIterations on their subset; the best, when it leads the unturned one by kSettleLead,
+// refined on all its points (and from its nearest views), replaces `r` when it leads it by
+// kSettleLead too. match-online runs it after RefineTurns when the last round's near up turns
+// (kNearUpTurnRad) came within kSettleGate of the pose (the angle is still open); 0.4 ms where it
+// runs, in a fifth of the bench_match frames. On the recall bench's 90-frame sets (seed 11) and
+// 30-frame sets (seed 7), unoccluded and hidden, 16 in all: 5 frames more found, none lost
+// (generated mug unoccluded 0.978 -> 1.000, YCB mug hidden 0.800 -> 0.811, the 30-frame pitcher
+// unoccluded 0.967 -> 1.000 and hidden 0.933 -> 0.967); every angle refined briefly instead of
+// the best few by fit: the same frames at 2.5 times the cost; without the gate the same frames,
+// 0.4 ms a frame on bench_match; a gate against the round's control instead of the pose, or leads
+// of 0 / 0.01: fewer frames or some lost.
+constexpr int kSettleReachDeg = 12;
+constexpr int kSettleStepDeg = 2;
+constexpr std::size_t kSettleRefined = 4;
+constexpr int kSettleIterations = 3;
+constexpr double kSettleLead = 0.02;
+constexpr double kSettleGate = 0.05;
+void SettleUpAngle(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r);
 
 // The turns match-online tries (unless --no-up-turns): about the up axis +-8 to 96 degrees in
 // steps of 8 (a mug refined 70-80 degrees off, its handle on the wrong side, came back only in
@@ -129,7 +158,8 @@ SearchOptions SearchOptionsForRefinement(const SearchOptions& options);
 
 // What a detection that match-online keeps goes through after RefineMatch (bench_match times the
 // same): refined on all its points if it was on a subset, RefineFromNearestViews, then with
-// `up_turns` RefineTurns over KeptMatchTurns, then the pose is polished: refined from there
+// `up_turns` RefineTurns over KeptMatchTurns (and SettleUpAngle when its near turns came within
+// kSettleGate), then the pose is polished: refined from there
 // with interpolated edges (RefineOptions::interpolate) and Tukey's c narrowing to kPolishTukeyPx.
 // The score stays the one before the polish: the polish moves the points by tenths of a pixel,
 // and the score, read at the nearest pixels, by a few hundredths with them, which would make

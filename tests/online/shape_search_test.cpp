@@ -631,6 +631,31 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
     }
 }
 
+TEST(MatchRefinement, SettlingTheUpAngleFindsTheTruthBetweenTheTurnsSteps) {
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = models.models[0].levels.front();
+  // Turned by 3 to 11 degrees (between the turns' 8-degree steps) about the up axis through the
+  // centre the views look at.
+  int stayed_off = 0;
+  for (const double deg : {-11.0, -5.0, 3.0, 7.0, 10.0})
+    for (std::size_t v : {finest.views.size() / 4, finest.views.size() / 2}) {
+      const Eigen::Isometry3d truth = finest.views[v].camera_from_object;
+      const auto pyramid = BuildGradientPyramid(f.Frame(truth), {1, 10.f});
+      const Eigen::Vector3d centre = truth.inverse() * Eigen::Vector3d(0, 0, finest.views[v].distance_m);
+      RefinedMatch r = RefinedFrom(models, pyramid[0], f.range.camera, TurnedPose(truth, centre, {ObjectTurn::Kind::kUp, deg * M_PI / 180}));
+      const double local = AngleDeg(r.pose.camera_from_object, truth);
+      stayed_off += local > 2.0;
+      const double score = r.pose.score;
+      SettleUpAngle(models, 0, pyramid[0], f.range.camera, &r);
+      const double settled = AngleDeg(r.pose.camera_from_object, truth);
+      EXPECT_LT(settled, 1.0) << "view " << v << ", " << deg << " deg: " << local << " -> " << settled << " deg";
+      EXPECT_GE(r.pose.score, score) << "view " << v << ", " << deg << " deg";
+    }
+  // The local refinement alone leaves most of them off (else this tests nothing).
+  EXPECT_GE(stayed_off, 5);
+}
+
 TEST(MatchRefinement, TiltsAndDistanceStepsFindWhatALocalRefinementMisses) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
