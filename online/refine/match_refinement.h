@@ -114,7 +114,8 @@ void RefineTurns(const SearchModels& models, int model, const GradientLevel& lev
 // holds a mug only within about 2 degrees of its true angle: further off, the handle's edges lie
 // beyond Tukey's c and the body's do not tell the angle, so it stays where it starts (the
 // unoccluded generated mug of the recall bench, frame 18: started 4.5, 6.5 and 8.5 degrees off it
-// ended 5.7, 6.6 and 9.6 off scoring 0.82 against 0.87 at the truth, reached from 0.5-3.6 off).
+// ended 5.7, 6.6 and 9.6 off scoring 0.81-0.82 against 0.87 at the truth, which it reached from
+// 0.5, 1.6 and 3.6 off, not from 2.5).
 // So the pose turned by every kSettleStepDeg to +-kSettleReachDeg, each placed sideways as the
 // turns are and ranked by that fit; the kSettleRefined best and the unturned one refined for
 // kSettleIterations on their subset; the best, when it leads the unturned one by kSettleLead,
@@ -125,9 +126,9 @@ void RefineTurns(const SearchModels& models, int model, const GradientLevel& lev
 // 30-frame sets (seed 7), unoccluded and hidden, 16 in all: 5 frames more found, none lost
 // (generated mug unoccluded 0.978 -> 1.000, YCB mug hidden 0.800 -> 0.811, the 30-frame pitcher
 // unoccluded 0.967 -> 1.000 and hidden 0.933 -> 0.967); every angle refined briefly instead of
-// the best few by fit: the same frames at 2.5 times the cost; without the gate the same frames,
-// 0.4 ms a frame on bench_match; a gate against the round's control instead of the pose, or leads
-// of 0 / 0.01: fewer frames or some lost.
+// the best few by fit: as many frames at twice the cost; without the gate as many, 0.4 ms a frame
+// on bench_match; the gate against the round's control instead of the pose: 3 frames; no leads
+// (any gain kept): frames lost under occlusion (the 30-frame hidden mug 0.933 -> 0.867).
 constexpr int kSettleReachDeg = 12;
 constexpr int kSettleStepDeg = 2;
 constexpr std::size_t kSettleRefined = 4;
