@@ -251,40 +251,45 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
         read(-1);
         read(0);
         read(1);
-        double best = 0;
-        int best_t = 0;
-        if (peak(0)) {
-          best = at[0];
-        } else {
-          for (int d = 1; d <= r; ++d) {  // nearer first, the negative side first
-            read(-d - 1);
-            if (peak(-d)) {
-              best = at[-d];
-              best_t = -d;
-              break;
-            }
-            read(d + 1);
-            if (peak(d)) {
-              best = at[d];
-              best_t = d;
-              break;
-            }
+        // Where the edge whose peak is at t lies along the normal, to sub-pixel: the vertex of the
+        // parabola through the magnitudes at t - 1, t and t + 1 (interpolated, or those read).
+        auto place = [&](int t) {
+          double sm, s0 = at[t], sp;
+          if (o.interpolate) {
+            sm = image.Magnitude(u.x() + (t - 1) * n.x(), u.y() + (t - 1) * n.y());
+            s0 = image.Magnitude(u.x() + t * n.x(), u.y() + t * n.y());
+            sp = image.Magnitude(u.x() + (t + 1) * n.x(), u.y() + (t + 1) * n.y());
+          } else {  // the neighbours' magnitudes, read with theirs when the search compared them
+            sm = magnitude[t - 1];
+            sp = magnitude[t + 1];
           }
+          const double denom = sm - 2 * s0 + sp;
+          return t + (denom < 0 ? std::clamp(0.5 * (sm - sp) / denom, -0.5, 0.5) : 0.0);
+        };
+        int best_t = 0;
+        bool found = peak(0);
+        for (int d = 1; d <= r && !found; ++d) {  // nearer first
+          read(-d - 1);
+          const bool negative = peak(-d);
+          if (negative && !o.interpolate) {  // the negative side first
+            best_t = -d;
+            found = true;
+            break;
+          }
+          read(d + 1);
+          const bool positive = peak(d);
+          // With interpolated places, edges on both sides a whole pixel apart go by their
+          // sub-pixel places: the normals all point into the image's upper half (their angles are
+          // in [0, pi)), so "the negative side first" would pull the pose one way.
+          if (negative && positive) {
+            best_t = std::abs(place(d)) < std::abs(place(-d)) ? d : -d;
+          } else if (negative || positive) {
+            best_t = negative ? -d : d;
+          }
+          found = negative || positive;
         }
-        if (best <= 0) continue;
-        double sm, s0 = best, sp;
-        if (o.interpolate) {
-          sm = image.Magnitude(u.x() + (best_t - 1) * n.x(), u.y() + (best_t - 1) * n.y());
-          s0 = image.Magnitude(u.x() + best_t * n.x(), u.y() + best_t * n.y());
-          sp = image.Magnitude(u.x() + (best_t + 1) * n.x(), u.y() + (best_t + 1) * n.y());
-        } else {  // the neighbours' magnitudes, read with theirs when the search compared them
-          sm = magnitude[best_t - 1];
-          sp = magnitude[best_t + 1];
-        }
-        double offset = 0;
-        const double denom = sm - 2 * s0 + sp;
-        if (denom < 0) offset = std::clamp(0.5 * (sm - sp) / denom, -0.5, 0.5);
-        const double e = -(best_t + offset);  // residual: projection minus edge, along n
+        if (!found) continue;
+        const double e = -place(best_t);  // residual: projection minus edge, along n
         if (std::abs(e) > c_t) continue;
         const double q = 1 - (e / c_t) * (e / c_t);
         const double w = q * q;

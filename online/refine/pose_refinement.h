@@ -66,7 +66,14 @@ struct RefineOptions {
   // interpolated at the points one pixel apart along it (true), or read at the pixels nearest to
   // them (false: a point can then sit up to half a pixel off its edge with no pull, most of all
   // along the rows and columns; but it ranked the matches better: the recall bench's sum of
-  // eight 6.33 with the interpolation everywhere against 6.73).
+  // eight 6.33 with the interpolation everywhere against 6.73). With it, compatible edges on both
+  // sides at the same whole-pixel distance go by their interpolated places (the nearer wins);
+  // without it the negative side's does. The normals' angles are in [0, pi), so that rule pulls
+  // the pose one way: in the polish (PolishOptions) the bench_match frames' median rotation error
+  // went 0.25 -> 0.21 degrees, translation 0.11 -> 0.10% of the distance (90th percentile 0.26 ->
+  // 0.22%), the recall bench's unoccluded YCB mug 0.23 -> 0.20% (p90 0.62 -> 0.51%), its hidden one
+  // 0.72 -> 0.62 degrees, the others the same or better; the detections' scores are the polish's
+  // input's, so recall is the same.
   bool interpolate = false;
   // Done once the search range is down to 2 px and an iteration moves no point further than
   // this (steps of a few hundredths of a pixel go on for ever: the edge search's whole pixels).
