@@ -604,6 +604,47 @@ TEST(PoseRefinement, PolishPlacesTheEdgesWithinATenthOfAPixel) {
   EXPECT_LT(sum_polished, 0.7 * sum_plain);
 }
 
+// A square 0.1 m across, 1 m in front of the camera (50 px across), between two edges of the
+// image on every side: 2.3 px outside it and 1.6 px inside (a bright band between them). Every
+// edge point has a compatible edge 2 whole pixels away on both sides. The polish takes the nearer
+// sub-pixel place on every side, so the square shrinks onto the inner edges and stays centred;
+// taking the normal's negative side, which lies outside on two of the square's sides and inside on
+// the other two (the normals all point into the image's upper half), moves it sideways.
+TEST(PoseRefinement, PolishDecidesEdgesOnBothSidesByTheirSubPixelPlaces) {
+  const CameraIntrinsics k{500, 500, 100, 100, 200, 200};
+  const double half = 0.05;
+  std::vector<EdgePoint> points;
+  for (int i = 0; i < 40; ++i) {
+    const double s = -half + (i + 0.5) * 2 * half / 40;
+    points.push_back({Eigen::Vector3d(-half, s, 0), 0.0});
+    points.push_back({Eigen::Vector3d(half, s, 0), 0.0});
+    points.push_back({Eigen::Vector3d(s, -half, 0), M_PI / 2});
+    points.push_back({Eigen::Vector3d(s, half, 0), M_PI / 2});
+  }
+  Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+  truth.translation() = Eigen::Vector3d(0, 0, 1);
+  // The square's sides project 25 px from the centre, on pixel centres; drawn 8 times finer, then
+  // averaged down.
+  const int f = 8;
+  cv::Mat fine(200 * f, 200 * f, CV_8UC1, cv::Scalar(60));
+  auto square = [&](double r_px, int value) {
+    const double lo = (100 - r_px + 0.5) * f, hi = (100 + r_px + 0.5) * f;
+    cv::rectangle(fine, cv::Point(int(std::lround(lo)), int(std::lround(lo))), cv::Point(int(std::lround(hi)) - 1, int(std::lround(hi)) - 1), cv::Scalar(value), cv::FILLED);
+  };
+  square(25 + 2.3, 200);
+  square(25 - 1.6, 120);
+  cv::Mat image;
+  cv::resize(fine, image, cv::Size(200, 200), 0, 0, cv::INTER_AREA);
+  const auto pyramid = BuildGradientPyramid(image, {1, 10.f});
+  const RefinedPose polished = RefinePose(points, pyramid[0], k, truth, PolishOptions());
+  const Eigen::Vector3d t = polished.camera_from_object.translation();
+  const Eigen::Vector2d centre = k.Project(t);
+  EXPECT_NEAR(centre.x(), 100, 0.2);
+  EXPECT_NEAR(centre.y(), 100, 0.2);
+  // Shrunk onto the inner edges: 25 px -> 23.4, the distance 25 / 23.4 times as far.
+  EXPECT_NEAR(t.z(), 25 / 23.4, 0.02);
+}
+
 TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
