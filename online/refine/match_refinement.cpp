@@ -191,6 +191,57 @@ constexpr std::size_t kTurnFitPoints = 120;
 // refined on all points: 0.05 changed no result on the recall bench, 0.02 lost a frame in 240.
 constexpr double kTurnShortfall = 0.05;
 
+// The race of a round of turns (TurnRound) and of SettleUpAngle's angles: `pose` moved by each of
+// `object_turns` about `centre` (object frame), the view nearest to it taken, and placed sideways
+// where kTurnFitPoints of its edge points fit best; ranked by that fit, the `refined` best and the
+// unturned one (a turn of 0) refined on kTurnRefinePoints with `options`, the others' scores -1.
+// Each turn's subsets of edge points are taken from its view's features directly.
+struct TurnRace {
+  std::vector<RefinedMatch> turns;  // per turn: its view and its pose and score after the race
+  std::vector<double> rolls;        // per turn: the roll of its view
+};
+TurnRace RaceTurns(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Vector3d& centre,
+                   const Eigen::Isometry3d& pose, const std::vector<ObjectTurn>& object_turns, std::size_t refined_count, const RefineOptions& options) {
+  const auto& views = models.models[std::size_t(model)].levels.front().views;
+  TurnRace race;
+  std::vector<RefinedMatch>& turns = race.turns;
+  std::vector<double>& rolls = race.rolls;
+  turns.resize(object_turns.size());
+  rolls.resize(object_turns.size());
+  auto subset = [&](std::size_t i, std::size_t count) { return ViewEdgePoints(views[std::size_t(turns[i].view)].features, rolls[i], count); };
+  tbb::parallel_for(std::size_t(0), object_turns.size(), [&](std::size_t i) {
+    const Eigen::Isometry3d turned = TurnedPose(pose, centre, object_turns[i]);
+    RefinedMatch& t = turns[i];
+    t.view = NearestView(models, model, turned, &rolls[i]);
+    t.pose.camera_from_object = PlaceSideways(subset(i, kTurnFitPoints), level, k, turned, kTurnReachPx, &t.pose.score);
+  });
+  std::vector<std::size_t> order(turns.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return turns[a].pose.score > turns[b].pose.score; });
+  std::vector<std::size_t> refined;
+  for (std::size_t j = 0; j < order.size(); ++j) {
+    if (j < refined_count || object_turns[order[j]].none()) {
+      refined.push_back(order[j]);
+    } else {
+      turns[order[j]].pose.score = -1;  // out of the race
+    }
+  }
+  tbb::parallel_for(std::size_t(0), refined.size(), [&](std::size_t j) {
+    RefinedMatch& t = turns[refined[j]];
+    t.pose = RefinePose(subset(refined[j], kTurnRefinePoints), level, k, t.pose.camera_from_object, options);
+  });
+  return race;
+}
+
+// The first of the best-scoring turns of a race (in order, whatever the thread count).
+std::size_t BestTurn(const std::vector<RefinedMatch>& turns) {
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < turns.size(); ++i) {
+    if (turns[i].pose.score > turns[best].pose.score) best = i;
+  }
+  return best;
+}
+
 // One round of RefineTurns, turning about `centre` (object frame): whether a turn replaced `r`
 // (an angle of 0 among `turns` is the control: no turn, which replaces nothing). `*near_gap`
 // gets the best subset score of the round's refined up turns of at most kNearUpTurnRad less the
@@ -204,34 +255,10 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   // subset of kTurnRefinePoints (the turns are compared with each other on it) with the full
   // number of iterations (a start some pixels off needs them before its score tells; refining
   // all twelve of the turns to 48 degrees cost twice as much for one frame in 240 of the recall
-  // bench). The best of those is refined on all its points, then compared with the pose as it is.
-  // Each turn's subsets of edge points are taken from its view's features directly; only the
-  // best turn's points are all made (below).
-  std::vector<RefinedMatch> turns(object_turns.size());
-  std::vector<double> rolls(object_turns.size());
-  auto subset = [&](std::size_t i, std::size_t count) { return ViewEdgePoints(views[std::size_t(turns[i].view)].features, rolls[i], count); };
-  tbb::parallel_for(std::size_t(0), object_turns.size(), [&](std::size_t i) {
-    const Eigen::Isometry3d turned = TurnedPose(r->pose.camera_from_object, centre, object_turns[i]);
-    RefinedMatch& t = turns[i];
-    t.view = NearestView(models, model, turned, &rolls[i]);
-    t.pose.camera_from_object = PlaceSideways(subset(i, kTurnFitPoints), level, k, turned, kTurnReachPx, &t.pose.score);
-  });
-  // The turns ranked by that fit; the best kTurnsRefined of them (and the control) refined.
-  std::vector<std::size_t> order(turns.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return turns[a].pose.score > turns[b].pose.score; });
-  std::vector<std::size_t> refined;
-  for (std::size_t j = 0; j < order.size(); ++j) {
-    if (j < kTurnsRefined || object_turns[order[j]].none()) {
-      refined.push_back(order[j]);
-    } else {
-      turns[order[j]].pose.score = -1;  // out of the race
-    }
-  }
-  tbb::parallel_for(std::size_t(0), refined.size(), [&](std::size_t j) {
-    RefinedMatch& t = turns[refined[j]];
-    t.pose = RefinePose(subset(refined[j], kTurnRefinePoints), level, k, t.pose.camera_from_object, options);
-  });
+  // bench). The best of those is refined on all its points, then compared with the pose as it is
+  // (only the best turn's points are all made).
+  TurnRace race = RaceTurns(models, model, level, k, centre, r->pose.camera_from_object, object_turns, kTurnsRefined, options);
+  std::vector<RefinedMatch>& turns = race.turns;
   *near_gap = -1;
   for (std::size_t i = 0; i < turns.size(); ++i) {
     const ObjectTurn& t = object_turns[i];
@@ -239,16 +266,13 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
       *near_gap = std::max(*near_gap, turns[i].pose.score - r->pose.score);
     }
   }
-  std::size_t best = 0;
-  for (std::size_t i = 1; i < turns.size(); ++i) {  // in order: the first of equal scores, whatever the thread count
-    if (turns[i].pose.score > turns[best].pose.score) best = i;
-  }
+  const std::size_t best = BestTurn(turns);
   if (turns.empty() || turns[best].pose.score <= 0 || object_turns[best].none()) return false;  // nothing, or no turn (the control) won
   // A best turn that scores well under the pose as it is (on its subset: within a few hundredths
   // of the score on all points) would lose: not refined further.
   if (turns[best].pose.score + kTurnShortfall < r->pose.score) return false;
   RefinedMatch& best_turn = turns[best];
-  best_turn.points = ViewEdgePoints(views[std::size_t(best_turn.view)], rolls[best]);
+  best_turn.points = ViewEdgePoints(views[std::size_t(best_turn.view)], race.rolls[best]);
   best_turn.pose = RefinePose(best_turn.points, level, k, best_turn.pose.camera_from_object, options);
   RefineFromNearestViews(models, model, level, k, &best_turn, options);
   if (!TurnReplaces(best_turn, *r)) return false;
@@ -311,46 +335,23 @@ void RefineTurns(const SearchModels& models, int model, const GradientLevel& lev
 
 void SettleUpAngle(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
-  const Eigen::Vector3d centre = views[std::size_t(r->view)].centre_m();
-  // Every angle placed sideways as a round's turns are (its view's even subset; 0 is the pose as
-  // it stands, placed the same way), ranked by that fit; the best few and 0 refined briefly.
-  std::vector<double> angles;
-  for (int deg = -kSettleReachDeg; deg <= kSettleReachDeg; deg += kSettleStepDeg) angles.push_back(deg * M_PI / 180);
-  std::vector<Eigen::Isometry3d> placed(angles.size());
-  std::vector<double> fit(angles.size()), score(angles.size(), -1);
-  std::vector<double> rolls(angles.size());
-  std::vector<int> view_of(angles.size());
-  tbb::parallel_for(std::size_t(0), angles.size(), [&](std::size_t i) {
-    const Eigen::Isometry3d turned = TurnedPose(r->pose.camera_from_object, centre, {ObjectTurn::Kind::kUp, angles[i]});
-    view_of[i] = NearestView(models, model, turned, &rolls[i]);
-    placed[i] = PlaceSideways(ViewEdgePoints(views[std::size_t(view_of[i])].features, rolls[i], kTurnFitPoints), level, k, turned, kTurnReachPx, &fit[i]);
-  });
-  std::vector<std::size_t> order(angles.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return fit[a] > fit[b]; });
-  std::vector<std::size_t> tried;
-  for (std::size_t j = 0; j < order.size(); ++j) {
-    if (j < kSettleRefined || angles[order[j]] == 0) tried.push_back(order[j]);
-  }
+  // Every angle raced as a round's turns are (0, the pose as it stands, placed the same way), the
+  // best few and 0 refined briefly.
+  std::vector<ObjectTurn> angles;
+  for (int deg = -kSettleReachDeg; deg <= kSettleReachDeg; deg += kSettleStepDeg) angles.push_back({ObjectTurn::Kind::kUp, deg * M_PI / 180});
   RefineOptions brief;
   brief.iterations = kSettleIterations;
-  tbb::parallel_for(std::size_t(0), tried.size(), [&](std::size_t j) {
-    const std::size_t i = tried[j];
-    const RefinedPose p = RefinePose(ViewEdgePoints(views[std::size_t(view_of[i])].features, rolls[i], kTurnRefinePoints), level, k, placed[i], brief);
-    placed[i] = p.camera_from_object;
-    score[i] = p.score;
-  });
-  std::size_t best = 0, unturned = 0;
-  for (std::size_t i = 0; i < angles.size(); ++i) {  // in order: the first of equal scores
-    if (angles[i] == 0) unturned = i;
-    if (score[i] > score[best]) best = i;
-  }
-  if (angles[best] == 0 || score[best] < score[unturned] + kSettleLead) return;
+  const TurnRace race = RaceTurns(models, model, level, k, views[std::size_t(r->view)].centre_m(), r->pose.camera_from_object, angles, kSettleRefined, brief);
+  const std::size_t best = BestTurn(race.turns);
+  static_assert(kSettleReachDeg % kSettleStepDeg == 0, "the angles pass through 0");
+  const std::size_t unturned = std::size_t(kSettleReachDeg / kSettleStepDeg);  // angles[unturned] is 0
+  if (angles[best].none() || race.turns[best].pose.score < race.turns[unturned].pose.score + kSettleLead) return;
   RefinedMatch t;
   double roll = 0;
-  t.view = NearestView(models, model, placed[best], &roll);
+  const Eigen::Isometry3d& start = race.turns[best].pose.camera_from_object;
+  t.view = NearestView(models, model, start, &roll);
   t.points = ViewEdgePoints(views[std::size_t(t.view)], roll);
-  t.pose = RefinePose(t.points, level, k, placed[best]);
+  t.pose = RefinePose(t.points, level, k, start);
   RefineFromNearestViews(models, model, level, k, &t);
   if (t.pose.score > r->pose.score + kSettleLead) *r = std::move(t);
 }
