@@ -190,6 +190,23 @@ constexpr std::size_t kTurnFitPoints = 120;
 // How far under the pose's score the best turn's (refined on its subset) may fall and still be
 // refined on all points: 0.05 changed no result on the recall bench, 0.02 lost a frame in 240.
 constexpr double kTurnShortfall = 0.05;
+// How many of a round's refined turns (best subset score first) are refined on all their points
+// in turn until one replaces the pose. Only the first replaces it by TurnReplaces; the ones after
+// it need a higher score (with the tie rule as well, the 90-frame hidden YCB mug lost a frame and
+// gained a false positive). On the recall bench, 2 against 1: the unoccluded YCB mug's two wrong
+// detections (turned 13 and 19 degrees; the best turn refined to a score under the pose's, the
+// second one to the truth) found and a hidden pitcher frame more, none lost; 3 found no more. The
+// time on bench_match unchanged: in a round's last try the second turn mostly falls short of the
+// pose by kTurnShortfall or is the control.
+constexpr int kTurnTries = 2;
+
+// The indices of `turns`, best score first (equal scores in order, whatever the thread count).
+std::vector<std::size_t> ScoreOrder(const std::vector<RefinedMatch>& turns) {
+  std::vector<std::size_t> order(turns.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return turns[a].pose.score > turns[b].pose.score; });
+  return order;
+}
 
 // The race of a round of turns (TurnRound) and of SettleUpAngle's angles: `pose` moved by each of
 // `object_turns` about `centre` (object frame), the view nearest to it taken, and placed sideways
@@ -215,9 +232,7 @@ TurnRace RaceTurns(const SearchModels& models, int model, const GradientLevel& l
     t.view = NearestView(models, model, turned, &rolls[i]);
     t.pose.camera_from_object = PlaceSideways(subset(i, kTurnFitPoints), level, k, turned, kTurnReachPx, &t.pose.score);
   });
-  std::vector<std::size_t> order(turns.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return turns[a].pose.score > turns[b].pose.score; });
+  const std::vector<std::size_t> order = ScoreOrder(turns);  // by the fit
   std::vector<std::size_t> refined;
   for (std::size_t j = 0; j < order.size(); ++j) {
     if (j < refined_count || object_turns[order[j]].none()) {
@@ -233,15 +248,6 @@ TurnRace RaceTurns(const SearchModels& models, int model, const GradientLevel& l
   return race;
 }
 
-// The first of the best-scoring turns of a race (in order, whatever the thread count).
-std::size_t BestTurn(const std::vector<RefinedMatch>& turns) {
-  std::size_t best = 0;
-  for (std::size_t i = 1; i < turns.size(); ++i) {
-    if (turns[i].pose.score > turns[best].pose.score) best = i;
-  }
-  return best;
-}
-
 // One round of RefineTurns, turning about `centre` (object frame): whether a turn replaced `r`
 // (an angle of 0 among `turns` is the control: no turn, which replaces nothing). `*near_gap`
 // gets the best subset score of the round's refined up turns of at most kNearUpTurnRad less the
@@ -255,8 +261,9 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   // subset of kTurnRefinePoints (the turns are compared with each other on it) with the full
   // number of iterations (a start some pixels off needs them before its score tells; refining
   // all twelve of the turns to 48 degrees cost twice as much for one frame in 240 of the recall
-  // bench). The best of those is refined on all its points, then compared with the pose as it is
-  // (only the best turn's points are all made).
+  // bench). The best of those is refined on all its points, then compared with the pose as it is,
+  // and where it does not replace it the next best, up to kTurnTries (only those turns' points
+  // are all made).
   TurnRace race = RaceTurns(models, model, level, k, centre, r->pose.camera_from_object, object_turns, kTurnsRefined, options);
   std::vector<RefinedMatch>& turns = race.turns;
   *near_gap = -1;
@@ -266,18 +273,23 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
       *near_gap = std::max(*near_gap, turns[i].pose.score - r->pose.score);
     }
   }
-  const std::size_t best = BestTurn(turns);
-  if (turns.empty() || turns[best].pose.score <= 0 || object_turns[best].none()) return false;  // nothing, or no turn (the control) won
-  // A best turn that scores well under the pose as it is (on its subset: within a few hundredths
-  // of the score on all points) would lose: not refined further.
-  if (turns[best].pose.score + kTurnShortfall < r->pose.score) return false;
-  RefinedMatch& best_turn = turns[best];
-  best_turn.points = ViewEdgePoints(views[std::size_t(best_turn.view)], race.rolls[best]);
-  best_turn.pose = RefinePose(best_turn.points, level, k, best_turn.pose.camera_from_object, options);
-  RefineFromNearestViews(models, model, level, k, &best_turn, options);
-  if (!TurnReplaces(best_turn, *r)) return false;
-  *r = std::move(best_turn);
-  return true;
+  const std::vector<std::size_t> order = ScoreOrder(turns);
+  for (std::size_t attempt = 0; attempt < std::min<std::size_t>(kTurnTries, order.size()); ++attempt) {
+    RefinedMatch& turn = turns[order[attempt]];
+    // No turn (the control) ahead of the rest, or nothing left in the race.
+    if (turn.pose.score <= 0 || object_turns[order[attempt]].none()) return false;
+    // A turn that scores well under the pose as it is (on its subset: within a few hundredths
+    // of the score on all points) would lose: not refined further.
+    if (turn.pose.score + kTurnShortfall < r->pose.score) return false;
+    turn.points = ViewEdgePoints(views[std::size_t(turn.view)], race.rolls[order[attempt]]);
+    turn.pose = RefinePose(turn.points, level, k, turn.pose.camera_from_object, options);
+    RefineFromNearestViews(models, model, level, k, &turn, options);
+    if (attempt == 0 ? TurnReplaces(turn, *r) : turn.pose.score > r->pose.score) {
+      *r = std::move(turn);
+      return true;
+    }
+  }
+  return false;
 }
 
 }  // namespace
@@ -311,9 +323,11 @@ Eigen::Isometry3d TurnedPose(const Eigen::Isometry3d& pose, const Eigen::Vector3
 void RefineTurns(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                  const std::vector<ObjectTurn>& turns, const RefineOptions& options, int max_rounds, double* near_gap) {
   double gap = -1;
-  // Each round may move the pose sideways by up to kTurnReachPx, all of them together by twice
-  // that: a model that fits nowhere here would walk round by round onto whatever fits it better
-  // nearby. (Every view of a model looks at the same centre.)
+  // Each round may move the pose sideways by up to kTurnReachPx, all of them together by three
+  // times that: a model that fits nowhere here would walk round by round onto whatever fits it
+  // better nearby. (Twice that, 24 px, undid the turn that found a hidden pitcher on the recall
+  // bench; 32, 40 or 48 px or no bound at all gave the same detections there as 36.) Every view
+  // of a model looks at the same centre.
   const Eigen::Vector3d centre = models.models[std::size_t(model)].levels.front().views[std::size_t(r->view)].centre_m();
   const Eigen::Vector2d anchor = k.Project(r->pose.camera_from_object * centre);
   // After the first round, the turns are raced against no turn at all (the pose as it is, placed
@@ -325,7 +339,7 @@ void RefineTurns(const SearchModels& models, int model, const GradientLevel& lev
   for (int round = 0; round < max_rounds; ++round) {
     RefinedMatch before = *r;
     if (!TurnRound(models, model, level, k, centre, r, round == 0 ? turns : with_control, options, &gap)) break;
-    if ((k.Project(r->pose.camera_from_object * centre) - anchor).norm() > 2 * kTurnReachPx) {
+    if ((k.Project(r->pose.camera_from_object * centre) - anchor).norm() > 3 * kTurnReachPx) {
       *r = std::move(before);
       break;
     }
@@ -342,7 +356,7 @@ void SettleUpAngle(const SearchModels& models, int model, const GradientLevel& l
   RefineOptions brief;
   brief.iterations = kSettleIterations;
   const TurnRace race = RaceTurns(models, model, level, k, views[std::size_t(r->view)].centre_m(), r->pose.camera_from_object, angles, kSettleRefined, brief);
-  const std::size_t best = BestTurn(race.turns);
+  const std::size_t best = ScoreOrder(race.turns).front();
   static_assert(kSettleReachDeg % kSettleStepDeg == 0, "the angles pass through 0");
   const std::size_t unturned = std::size_t(kSettleReachDeg / kSettleStepDeg);  // angles[unturned] is 0
   if (angles[best].none() || race.turns[best].pose.score < race.turns[unturned].pose.score + kSettleLead) return;
