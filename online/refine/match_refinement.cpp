@@ -195,9 +195,9 @@ constexpr double kTurnShortfall = 0.05;
 // it need a higher score (with the tie rule as well, the 90-frame hidden YCB mug lost a frame and
 // gained a false positive). On the recall bench, 2 against 1: the unoccluded YCB mug's two wrong
 // detections (turned 13 and 19 degrees; the best turn refined to a score under the pose's, the
-// second one to the truth) found and a hidden pitcher frame more, none lost; 3 found no more. The
-// time on bench_match unchanged: in a round's last try the second turn mostly falls short of the
-// pose by kTurnShortfall or is the control.
+// second one to the truth) found, none lost; 3 found no more. The time on bench_match unchanged:
+// in a round's last try the second turn mostly falls short of the pose by kTurnShortfall or is
+// the control.
 constexpr int kTurnTries = 2;
 
 // The indices of `turns`, best score first (equal scores in order, whatever the thread count).
