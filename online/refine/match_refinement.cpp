@@ -177,7 +177,30 @@ Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const Grad
   return moved;
 }
 
-constexpr int kTurnReachPx = 12;  // how far PlaceSideways looks for a turned pose
+// How far PlaceSideways looks for a turned pose of `r`: kTurnReachFraction of the object's radius
+// in the image (the farthest edge point of r's view from the centre), in steps of 4 px (the coarse
+// steps; other reaches would move them), at least kMinTurnReachPx and at most kMaxTurnReachPx. A
+// pose at a wrong angle about the up axis can lie well sideways of the true one: on the recall
+// bench, the unoccluded pitcher (radius 95 px) 40 degrees off lay 15.6 px beside it, and its turn
+// back fit the image only there (0.60, against at most 0.28 within 12 px). With 12 px for every
+// object, that set's three wrong detections were all of that kind; with this reach (16-20 px for
+// the pitcher and teapot, 12 for the mugs) they are found (0.967 -> 1.000), none lost on the
+// 90-frame sets, one on the 30-frame hidden pitcher (0.967 -> 0.933: a wrong pose that outscores
+// the truth found). The scaled reach for the turns over 30 degrees only: the pitcher 0.989; a
+// fraction of 0.3: two of the generated mug's frames lost.
+constexpr double kTurnReachFraction = 0.22;
+constexpr int kMinTurnReachPx = 12, kMaxTurnReachPx = 24;
+
+}  // namespace
+
+int TurnReachPx(const SearchModels& models, int model, const RefinedMatch& r) {
+  const auto& level = models.models[std::size_t(model)].levels.front();
+  const auto& view = level.views[std::size_t(r.view)];
+  const double radius_px = view.radius_px * double(1 << level.level) * view.distance_m / (r.pose.camera_from_object * view.centre_m()).norm();
+  return std::clamp(4 * int(std::lround(kTurnReachFraction * radius_px / 4)), kMinTurnReachPx, kMaxTurnReachPx);
+}
+
+namespace {
 // Of a round's turns, the ones refined (best sideways fit first). With the tilts and distance
 // steps (32 turns a round), 4, 6, 8 and 12 gave 3.02, 3.09, 3.15 and 3.17 as the sum of recall
 // on the four 90-frame hidden sets; 8 costs 1.1 ms a frame more than 4 on the bench_match frames.
@@ -210,7 +233,7 @@ std::vector<std::size_t> ScoreOrder(const std::vector<RefinedMatch>& turns) {
 
 // The race of a round of turns (TurnRound) and of SettleUpAngle's angles: `pose` moved by each of
 // `object_turns` about `centre` (object frame), the view nearest to it taken, and placed sideways
-// where kTurnFitPoints of its edge points fit best; ranked by that fit, the `refined` best and the
+// (within `reach_px`) where kTurnFitPoints of its edge points fit best; ranked by that fit, the `refined` best and the
 // unturned one (a turn of 0) refined on kTurnRefinePoints with `options`, the others' scores -1.
 // Each turn's subsets of edge points are taken from its view's features directly.
 struct TurnRace {
@@ -218,7 +241,8 @@ struct TurnRace {
   std::vector<double> rolls;        // per turn: the roll of its view
 };
 TurnRace RaceTurns(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Vector3d& centre,
-                   const Eigen::Isometry3d& pose, const std::vector<ObjectTurn>& object_turns, std::size_t refined_count, const RefineOptions& options) {
+                   const Eigen::Isometry3d& pose, int reach_px, const std::vector<ObjectTurn>& object_turns, std::size_t refined_count,
+                   const RefineOptions& options) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
   TurnRace race;
   std::vector<RefinedMatch>& turns = race.turns;
@@ -230,7 +254,7 @@ TurnRace RaceTurns(const SearchModels& models, int model, const GradientLevel& l
     const Eigen::Isometry3d turned = TurnedPose(pose, centre, object_turns[i]);
     RefinedMatch& t = turns[i];
     t.view = NearestView(models, model, turned, &rolls[i]);
-    t.pose.camera_from_object = PlaceSideways(subset(i, kTurnFitPoints), level, k, turned, kTurnReachPx, &t.pose.score);
+    t.pose.camera_from_object = PlaceSideways(subset(i, kTurnFitPoints), level, k, turned, reach_px, &t.pose.score);
   });
   const std::vector<std::size_t> order = ScoreOrder(turns);  // by the fit
   std::vector<std::size_t> refined;
@@ -264,7 +288,7 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   // bench). The best of those is refined on all its points, then compared with the pose as it is,
   // and where it does not replace it the next best, up to kTurnTries (only those turns' points
   // are all made).
-  TurnRace race = RaceTurns(models, model, level, k, centre, r->pose.camera_from_object, object_turns, kTurnsRefined, options);
+  TurnRace race = RaceTurns(models, model, level, k, centre, r->pose.camera_from_object, TurnReachPx(models, model, *r), object_turns, kTurnsRefined, options);
   std::vector<RefinedMatch>& turns = race.turns;
   *near_gap = -1;
   for (std::size_t i = 0; i < turns.size(); ++i) {
@@ -323,13 +347,15 @@ Eigen::Isometry3d TurnedPose(const Eigen::Isometry3d& pose, const Eigen::Vector3
 void RefineTurns(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                  const std::vector<ObjectTurn>& turns, const RefineOptions& options, int max_rounds, double* near_gap) {
   double gap = -1;
-  // Each round may move the pose sideways by up to kTurnReachPx, all of them together by three
-  // times that: a model that fits nowhere here would walk round by round onto whatever fits it
-  // better nearby. (Twice that, 24 px, undid the turn that found a hidden pitcher on the recall
-  // bench; 32, 40 or 48 px or no bound at all gave the same detections there as 36.) Every view
-  // of a model looks at the same centre.
+  // Each round may move the pose sideways by up to its reach (TurnReachPx), all of them together
+  // by three times the first one's: a model that fits nowhere here would walk round by round onto
+  // whatever fits it better nearby. (With the reach 12 px for every object, twice that, 24 px,
+  // undid the turn that found a hidden pitcher on the recall bench; 32, 40 or 48 px or no bound at
+  // all gave the same detections there as 36; with the reach scaled, 36 px and three times the
+  // reach gave the same.) Every view of a model looks at the same centre.
   const Eigen::Vector3d centre = models.models[std::size_t(model)].levels.front().views[std::size_t(r->view)].centre_m();
   const Eigen::Vector2d anchor = k.Project(r->pose.camera_from_object * centre);
+  const int drift_px = 3 * TurnReachPx(models, model, *r);
   // After the first round, the turns are raced against no turn at all (the pose as it is, placed
   // and refined the same way): a later round counts only where turning, not one more refinement
   // of the same pose, wins (repeated refinements creep up on a model that belongs elsewhere, and
@@ -339,7 +365,7 @@ void RefineTurns(const SearchModels& models, int model, const GradientLevel& lev
   for (int round = 0; round < max_rounds; ++round) {
     RefinedMatch before = *r;
     if (!TurnRound(models, model, level, k, centre, r, round == 0 ? turns : with_control, options, &gap)) break;
-    if ((k.Project(r->pose.camera_from_object * centre) - anchor).norm() > 3 * kTurnReachPx) {
+    if ((k.Project(r->pose.camera_from_object * centre) - anchor).norm() > drift_px) {
       *r = std::move(before);
       break;
     }
@@ -355,7 +381,8 @@ void SettleUpAngle(const SearchModels& models, int model, const GradientLevel& l
   for (int deg = -kSettleReachDeg; deg <= kSettleReachDeg; deg += kSettleStepDeg) angles.push_back({ObjectTurn::Kind::kUp, deg * M_PI / 180});
   RefineOptions brief;
   brief.iterations = kSettleIterations;
-  const TurnRace race = RaceTurns(models, model, level, k, views[std::size_t(r->view)].centre_m(), r->pose.camera_from_object, angles, kSettleRefined, brief);
+  const TurnRace race = RaceTurns(models, model, level, k, views[std::size_t(r->view)].centre_m(), r->pose.camera_from_object, TurnReachPx(models, model, *r), angles,
+                                   kSettleRefined, brief);
   const std::size_t best = ScoreOrder(race.turns).front();
   static_assert(kSettleReachDeg % kSettleStepDeg == 0, "the angles pass through 0");
   const std::size_t unturned = std::size_t(kSettleReachDeg / kSettleStepDeg);  // angles[unturned] is 0

@@ -96,11 +96,17 @@ constexpr double kTieScore = 0.04;
 constexpr double kTieApartRad = 5 * M_PI / 180;
 bool TurnReplaces(const RefinedMatch& turned, const RefinedMatch& current);
 
-// The pose turned by each of `turns`, each refined from the view nearest to it; the best-scoring
-// one replaces `r` if TurnReplaces says so; then again from there, up to `max_rounds` rounds while a
-// turn wins (an object whose body repeats every few tens of degrees, a faceted pitcher, can sit a
-// turn or two off). From the second round on, no turn races the turns and must lose, and the
-// rounds together move the object at most two reaches (24 px) across the image. Table-top objects
+// How far sideways (pixels) a turned pose of `r` is looked for: a fifth of the object's radius in
+// the image in steps of 4 px, 12 to 24 (12 for the recall bench's mugs at 0.5-0.9 m, 16-20 for
+// its pitcher and teapot).
+int TurnReachPx(const SearchModels& models, int model, const RefinedMatch& r);
+
+// The pose turned by each of `turns`, each placed sideways (TurnReachPx) and refined from the view
+// nearest to it; the best-scoring one replaces `r` if TurnReplaces says so, or else the next one
+// if it scores higher; then again from there, up to `max_rounds` rounds while a turn wins (an
+// object whose body repeats every few tens of degrees, a faceted pitcher, can sit a turn or two
+// off). From the second round on, no turn races the turns and must lose, and the rounds together
+// move the object at most three reaches across the image. Table-top objects
 // turn about the up axis, and the parts that tell the turn (a mug's handle) are few of the edge
 // points: a local refinement does not move them across, and the score of a turned pose tells.
 // With `near_gap`: the best score (on its refined subset) of the last round's up turns of at most

@@ -672,6 +672,39 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
     }
 }
 
+// The turns' sideways reach follows the object's size in the image: a fifth of its radius (the
+// farthest edge point of the view from the centre, measured here on the projected points) in
+// steps of 4 px, from 12 to 24.
+TEST(MatchRefinement, TurnsReachSidewaysByTheObjectsSizeInTheImage) {
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = models.models[0].levels.front();
+  const CameraIntrinsics& k = f.range.camera;
+  for (std::size_t v : {std::size_t(0), finest.views.size() / 3, 2 * finest.views.size() / 3}) {
+    const auto& view = finest.views[v];
+    const Eigen::Vector3d centre = view.centre_m();
+    int last = 1 << 30;
+    for (const double scale : {0.3, 0.5, 0.7, 1.0, 1.5, 2.0, 4.0}) {  // the distance, times the view's
+      RefinedMatch r;
+      r.view = int(v);
+      r.pose.camera_from_object = view.camera_from_object;
+      r.pose.camera_from_object.pretranslate((scale - 1) * (view.camera_from_object * centre));
+      const int reach = TurnReachPx(models, 0, r);
+      double radius_px = 0;
+      const Eigen::Vector2d c = k.Project(r.pose.camera_from_object * centre);
+      for (const auto& p : ViewEdgePoints(view, 0)) radius_px = std::max(radius_px, (k.Project(r.pose.camera_from_object * p.point_m) - c).norm());
+      EXPECT_EQ(reach % 4, 0) << "view " << v << " at " << scale;
+      EXPECT_GE(reach, 12);
+      EXPECT_LE(reach, 24);
+      EXPECT_LE(reach, last) << "view " << v << ": nearer is never less";
+      last = reach;
+      if (0.22 * radius_px > 14 && 0.22 * radius_px < 22) EXPECT_NEAR(reach, 0.22 * radius_px, 2.5) << "view " << v << " at " << scale;
+      if (0.22 * radius_px < 10) EXPECT_EQ(reach, 12) << "view " << v << " at " << scale;
+      if (0.22 * radius_px > 26) EXPECT_EQ(reach, 24) << "view " << v << " at " << scale;
+    }
+  }
+}
+
 TEST(MatchRefinement, SettlingTheUpAngleFindsTheTruthBetweenTheTurnsSteps) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
