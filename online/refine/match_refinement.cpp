@@ -196,7 +196,8 @@ constexpr int kMinTurnReachPx = 12, kMaxTurnReachPx = 24;
 int TurnReachPx(const SearchModels& models, int model, const RefinedMatch& r) {
   const auto& level = models.models[std::size_t(model)].levels.front();
   const auto& view = level.views[std::size_t(r.view)];
-  const double radius_px = view.radius_px * double(1 << level.level) * view.distance_m / (r.pose.camera_from_object * view.centre_m()).norm();
+  const double distance_m = std::max(1e-6, (r.pose.camera_from_object * view.centre_m()).norm());
+  const double radius_px = std::min(1e4, view.radius_px * double(1 << level.level) * view.distance_m / distance_m);
   return std::clamp(4 * int(std::lround(kTurnReachFraction * radius_px / 4)), kMinTurnReachPx, kMaxTurnReachPx);
 }
 
@@ -233,8 +234,9 @@ std::vector<std::size_t> ScoreOrder(const std::vector<RefinedMatch>& turns) {
 
 // The race of a round of turns (TurnRound) and of SettleUpAngle's angles: `pose` moved by each of
 // `object_turns` about `centre` (object frame), the view nearest to it taken, and placed sideways
-// (within `reach_px`) where kTurnFitPoints of its edge points fit best; ranked by that fit, the `refined` best and the
-// unturned one (a turn of 0) refined on kTurnRefinePoints with `options`, the others' scores -1.
+// (within `reach_px`) where kTurnFitPoints of its edge points fit best; ranked by that fit, the
+// `refined` best and the unturned one (a turn of 0) refined on kTurnRefinePoints with `options`,
+// the others' scores -1.
 // Each turn's subsets of edge points are taken from its view's features directly.
 struct TurnRace {
   std::vector<RefinedMatch> turns;  // per turn: its view and its pose and score after the race
@@ -288,7 +290,8 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   // bench). The best of those is refined on all its points, then compared with the pose as it is,
   // and where it does not replace it the next best, up to kTurnTries (only those turns' points
   // are all made).
-  TurnRace race = RaceTurns(models, model, level, k, centre, r->pose.camera_from_object, TurnReachPx(models, model, *r), object_turns, kTurnsRefined, options);
+  TurnRace race =
+      RaceTurns(models, model, level, k, centre, r->pose.camera_from_object, TurnReachPx(models, model, *r), object_turns, kTurnsRefined, options);
   std::vector<RefinedMatch>& turns = race.turns;
   *near_gap = -1;
   for (std::size_t i = 0; i < turns.size(); ++i) {
@@ -381,8 +384,8 @@ void SettleUpAngle(const SearchModels& models, int model, const GradientLevel& l
   for (int deg = -kSettleReachDeg; deg <= kSettleReachDeg; deg += kSettleStepDeg) angles.push_back({ObjectTurn::Kind::kUp, deg * M_PI / 180});
   RefineOptions brief;
   brief.iterations = kSettleIterations;
-  const TurnRace race = RaceTurns(models, model, level, k, views[std::size_t(r->view)].centre_m(), r->pose.camera_from_object, TurnReachPx(models, model, *r), angles,
-                                   kSettleRefined, brief);
+  const TurnRace race = RaceTurns(models, model, level, k, views[std::size_t(r->view)].centre_m(), r->pose.camera_from_object,
+                                  TurnReachPx(models, model, *r), angles, kSettleRefined, brief);
   const std::size_t best = ScoreOrder(race.turns).front();
   static_assert(kSettleReachDeg % kSettleStepDeg == 0, "the angles pass through 0");
   const std::size_t unturned = std::size_t(kSettleReachDeg / kSettleStepDeg);  // angles[unturned] is 0
