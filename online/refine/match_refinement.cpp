@@ -232,20 +232,22 @@ std::vector<std::size_t> ScoreOrder(const std::vector<RefinedMatch>& turns) {
   return order;
 }
 
-// The race of a round of turns (TurnRound) and of SettleUpAngle's angles: `pose` moved by each of
-// `object_turns` about `centre` (object frame), the view nearest to it taken, and placed sideways
-// (within `reach_px`) where kTurnFitPoints of its edge points fit best; ranked by that fit, the
-// `refined` best and the unturned one (a turn of 0) refined on kTurnRefinePoints with `options`,
-// the others' scores -1.
+// The race of a round of turns (TurnRound) and of SettleUpAngle's angles: the pose of `from` moved
+// by each of `object_turns` about the centre its view looks at (object frame), the view nearest to
+// it taken, and placed sideways (within TurnReachPx of `from`) where kTurnFitPoints of its edge
+// points fit best; ranked by that fit, the `refined` best and the unturned one (a turn of 0)
+// refined on kTurnRefinePoints with `options`, the others' scores -1.
 // Each turn's subsets of edge points are taken from its view's features directly.
 struct TurnRace {
   std::vector<RefinedMatch> turns;  // per turn: its view and its pose and score after the race
   std::vector<double> rolls;        // per turn: the roll of its view
 };
-TurnRace RaceTurns(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Vector3d& centre,
-                   const Eigen::Isometry3d& pose, int reach_px, const std::vector<ObjectTurn>& object_turns, std::size_t refined_count,
-                   const RefineOptions& options) {
+TurnRace RaceTurns(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, const RefinedMatch& from,
+                   const std::vector<ObjectTurn>& object_turns, std::size_t refined_count, const RefineOptions& options) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
+  const Eigen::Isometry3d& pose = from.pose.camera_from_object;
+  const Eigen::Vector3d centre = views[std::size_t(from.view)].centre_m();
+  const int reach_px = TurnReachPx(models, model, from);
   TurnRace race;
   std::vector<RefinedMatch>& turns = race.turns;
   std::vector<double>& rolls = race.rolls;
@@ -274,12 +276,12 @@ TurnRace RaceTurns(const SearchModels& models, int model, const GradientLevel& l
   return race;
 }
 
-// One round of RefineTurns, turning about `centre` (object frame): whether a turn replaced `r`
+// One round of RefineTurns: whether a turn replaced `r`
 // (an angle of 0 among `turns` is the control: no turn, which replaces nothing). `*near_gap`
 // gets the best subset score of the round's refined up turns of at most kNearUpTurnRad less the
 // score of `r` as the round found it (-1 when none was refined).
-bool TurnRound(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, const Eigen::Vector3d& centre,
-               RefinedMatch* r, const std::vector<ObjectTurn>& object_turns, const RefineOptions& options, double* near_gap) {
+bool TurnRound(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
+               const std::vector<ObjectTurn>& object_turns, const RefineOptions& options, double* near_gap) {
   const auto& views = models.models[std::size_t(model)].levels.front().views;
   // Each turn placed sideways where an even subset of its edge points (kTurnFitPoints) fits best
   // (the turn is about the middle of the bounding box, which a handle pulls off the body's axis,
@@ -290,8 +292,7 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
   // bench). The best of those is refined on all its points, then compared with the pose as it is,
   // and where it does not replace it the next best, up to kTurnTries (only those turns' points
   // are all made).
-  TurnRace race =
-      RaceTurns(models, model, level, k, centre, r->pose.camera_from_object, TurnReachPx(models, model, *r), object_turns, kTurnsRefined, options);
+  TurnRace race = RaceTurns(models, model, level, k, *r, object_turns, kTurnsRefined, options);
   std::vector<RefinedMatch>& turns = race.turns;
   *near_gap = -1;
   for (std::size_t i = 0; i < turns.size(); ++i) {
@@ -367,7 +368,7 @@ void RefineTurns(const SearchModels& models, int model, const GradientLevel& lev
   with_control.insert(with_control.end(), turns.begin(), turns.end());
   for (int round = 0; round < max_rounds; ++round) {
     RefinedMatch before = *r;
-    if (!TurnRound(models, model, level, k, centre, r, round == 0 ? turns : with_control, options, &gap)) break;
+    if (!TurnRound(models, model, level, k, r, round == 0 ? turns : with_control, options, &gap)) break;
     if ((k.Project(r->pose.camera_from_object * centre) - anchor).norm() > drift_px) {
       *r = std::move(before);
       break;
@@ -384,8 +385,7 @@ void SettleUpAngle(const SearchModels& models, int model, const GradientLevel& l
   for (int deg = -kSettleReachDeg; deg <= kSettleReachDeg; deg += kSettleStepDeg) angles.push_back({ObjectTurn::Kind::kUp, deg * M_PI / 180});
   RefineOptions brief;
   brief.iterations = kSettleIterations;
-  const TurnRace race = RaceTurns(models, model, level, k, views[std::size_t(r->view)].centre_m(), r->pose.camera_from_object,
-                                  TurnReachPx(models, model, *r), angles, kSettleRefined, brief);
+  const TurnRace race = RaceTurns(models, model, level, k, *r, angles, kSettleRefined, brief);
   const std::size_t best = ScoreOrder(race.turns).front();
   static_assert(kSettleReachDeg % kSettleStepDeg == 0, "the angles pass through 0");
   const std::size_t unturned = std::size_t(kSettleReachDeg / kSettleStepDeg);  // angles[unturned] is 0
