@@ -285,16 +285,16 @@ __attribute__((target("avx2"))) double ScoreAvx2(const SearchModels::FeatureColu
     ok = _mm256_and_si256(ok, _mm256_and_si256(_mm256_cmpgt_epi32(w, px), _mm256_cmpgt_epi32(h, py)));
     const __m256 mask = _mm256_and_ps(inside, _mm256_castsi256_ps(ok));
     const __m256i at = _mm256_add_epi32(_mm256_mullo_epi32(py, stride), _mm256_add_epi32(px, px));
-    // Both components of a pixel's direction in one 8-byte element, four pixels a gather (the
-    // search 3% faster than gathering x and y apart, eight at a time), then sorted back
-    // into the features' lanes: lo = x0 y0 x1 y1 | x2 y2 x3 y3 and hi = x4 y4 x5 y5 | x6 y6 x7 y7
-    // give x0 x1 x4 x5 | x2 x3 x6 x7, whose middle pairs change places.
-    const __m256i m32 = _mm256_castps_si256(mask);
-    const __m256d m_lo = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm256_castsi256_si128(m32)));
-    const __m256d m_hi = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm256_extracti128_si256(m32, 1)));
-    const double* pixels = reinterpret_cast<const double*>(q.direction);
-    const __m256 lo = _mm256_castpd_ps(_mm256_mask_i32gather_pd(_mm256_setzero_pd(), pixels, _mm256_castsi256_si128(at), m_lo, 4));
-    const __m256 hi = _mm256_castpd_ps(_mm256_mask_i32gather_pd(_mm256_setzero_pd(), pixels, _mm256_extracti128_si256(at, 1), m_hi, 4));
+    // Both components of a pixel's direction in one 8-byte element, loaded one by one (on the
+    // AMD EPYC this runs on, the search 3% faster than with two 4-element gathers, which were
+    // 3% faster than gathering x and y apart; the lanes masked off read the image's first pixel
+    // and add 0), then sorted back into the features' lanes: lo = x0 y0 x1 y1 | x2 y2 x3 y3 and
+    // hi = x4 y4 x5 y5 | x6 y6 x7 y7 give x0 x1 x4 x5 | x2 x3 x6 x7, whose middle pairs change places.
+    alignas(32) std::int32_t index[L];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(index), _mm256_and_si256(at, _mm256_castps_si256(mask)));
+    auto pair = [&](std::size_t l) { return _mm_castsi128_pd(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(q.direction + index[l]))); };
+    const __m256 lo = _mm256_castpd_ps(_mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_unpacklo_pd(pair(0), pair(1))), _mm_unpacklo_pd(pair(2), pair(3)), 1));
+    const __m256 hi = _mm256_castpd_ps(_mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_unpacklo_pd(pair(4), pair(5))), _mm_unpacklo_pd(pair(6), pair(7)), 1));
     const __m256 gx = _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(_mm256_shuffle_ps(lo, hi, _MM_SHUFFLE(2, 0, 2, 0))), _MM_SHUFFLE(3, 1, 2, 0)));
     const __m256 gy = _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(_mm256_shuffle_ps(lo, hi, _MM_SHUFFLE(3, 1, 3, 1))), _MM_SHUFFLE(3, 1, 2, 0)));
     const __m256 nx = _mm256_loadu_ps(f.nx.data() + i), ny = _mm256_loadu_ps(f.ny.data() + i);
