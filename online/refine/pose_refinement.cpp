@@ -175,6 +175,19 @@ void EdgeColumns::Add(const Eigen::Vector3d& point, const Eigen::Vector3d& tange
   tz.push_back(tangent.z());
 }
 
+void EdgeColumns::Resize(std::size_t n) {
+  for (auto* column : {&x, &y, &z, &tx, &ty, &tz}) column->resize(n);
+}
+
+void EdgeColumns::Set(std::size_t i, const Eigen::Vector3d& point, const Eigen::Vector3d& tangent) {
+  x[i] = point.x();
+  y[i] = point.y();
+  z[i] = point.z();
+  tx[i] = tangent.x();
+  ty[i] = tangent.y();
+  tz[i] = tangent.z();
+}
+
 void ProjectEdges(const CameraIntrinsics& k, const Eigen::Isometry3d& pose, const EdgeColumns& points, std::size_t begin, std::size_t count,
                   ProjectedEdges* out, bool simd) {
   static const bool avx2 = __builtin_cpu_supports("avx2");
@@ -213,12 +226,28 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
   out.camera_from_object = start;
   // Each point's edge tangent in 3D: its own, or the direction, across the viewing ray, that
   // projects onto the edge's image tangent at the start pose.
-  EdgeColumns prepared;
-  for (const auto& p : points) {
-    if ((start * p.point_m).z() <= 1e-6) continue;
-    prepared.Add(p.point_m, p.tangent_m.isZero() ? EdgeTangent(k, start, p.point_m, p.normal_rad) : p.tangent_m);
+  std::vector<std::size_t> in_front;
+  in_front.reserve(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if ((start * points[i].point_m).z() > 1e-6) in_front.push_back(i);
   }
-  if (prepared.size() < 6) return out;
+  if (in_front.size() < 6) return out;
+  EdgeColumns prepared;
+  prepared.Resize(in_front.size());
+  // In the iterations' blocks (each its own points: the same values whatever the thread count).
+  auto prepare = [&](std::size_t block) {
+    const std::size_t end = std::min(in_front.size(), (block + 1) * kBlock);
+    for (std::size_t j = block * kBlock; j < end; ++j) {
+      const EdgePoint& p = points[in_front[j]];
+      prepared.Set(j, p.point_m, p.tangent_m.isZero() ? EdgeTangent(k, start, p.point_m, p.normal_rad) : p.tangent_m);
+    }
+  };
+  const std::size_t blocks = (prepared.size() + kBlock - 1) / kBlock;
+  if (blocks > 1) {
+    tbb::parallel_for(std::size_t(0), blocks, prepare);
+  } else {
+    prepare(0);
+  }
   const EdgeImage image(level);
   Eigen::Isometry3d pose = start;
   double range = o.search_px;
@@ -230,7 +259,6 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
     // order: the same sums whatever the thread count.
     const int r = std::min(kMaxReach, int(std::ceil(range)));
     const double c_t = tukey;
-    const std::size_t blocks = (prepared.size() + kBlock - 1) / kBlock;
     std::vector<Normal> partial(blocks);
     auto accumulate = [&](std::size_t block) {
       Normal& acc = partial[block];

@@ -33,6 +33,8 @@ struct EdgeColumns {
   std::vector<double> x, y, z, tx, ty, tz;
   std::size_t size() const { return x.size(); }
   void Add(const Eigen::Vector3d& point, const Eigen::Vector3d& tangent);
+  void Resize(std::size_t n);
+  void Set(std::size_t i, const Eigen::Vector3d& point, const Eigen::Vector3d& tangent);
 };
 
 // Where EdgeColumns' points [begin, begin + count) fall under a pose, count <= kSize: camera point

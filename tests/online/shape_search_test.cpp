@@ -698,9 +698,15 @@ TEST(MatchRefinement, TurnsReachSidewaysByTheObjectsSizeInTheImage) {
       EXPECT_LE(reach, 24);
       EXPECT_LE(reach, last) << "view " << v << ": nearer is never less";
       last = reach;
-      if (0.22 * radius_px > 14 && 0.22 * radius_px < 22) EXPECT_NEAR(reach, 0.22 * radius_px, 2.5) << "view " << v << " at " << scale;
-      if (0.22 * radius_px < 10) EXPECT_EQ(reach, 12) << "view " << v << " at " << scale;
-      if (0.22 * radius_px > 26) EXPECT_EQ(reach, 24) << "view " << v << " at " << scale;
+      if (0.22 * radius_px > 14 && 0.22 * radius_px < 22) {
+        EXPECT_NEAR(reach, 0.22 * radius_px, 2.5) << "view " << v << " at " << scale;
+      }
+      if (0.22 * radius_px < 10) {
+        EXPECT_EQ(reach, 12) << "view " << v << " at " << scale;
+      }
+      if (0.22 * radius_px > 26) {
+        EXPECT_EQ(reach, 24) << "view " << v << " at " << scale;
+      }
     }
   }
 }
