@@ -180,7 +180,15 @@ void WriteViewPack(const fs::path& path, const ViewPack& pack) {
   const std::string where = path.string();
   {
     Handle fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
-    Handle file(H5Fcreate(out.temp_path().c_str(), H5F_ACC_TRUNC, fcpl, H5P_DEFAULT), H5Fclose);
+    H5Pset_obj_track_times(fcpl, 0);  // the root group's header without times: the same bytes for the same pack
+    // HDF5 1.10's formats throughout: its superblock, object headers, group indexes and chunk
+    // indexes carry checksums, so a damaged file is refused where it is read (the datasets' own
+    // fletcher32 covers their data). With the 1.0-era defaults the metadata had none, and a pack
+    // with four bytes overwritten in a chunk index made HDF5 itself copy out of bounds (found by
+    // flipping bytes all over a small pack).
+    Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+    Check(H5Pset_libver_bounds(fapl, H5F_LIBVER_V110, H5F_LIBVER_V110), where + ": HDF5 format bounds");
+    Handle file(H5Fcreate(out.temp_path().c_str(), H5F_ACC_TRUNC, fcpl, fapl), H5Fclose);
     if (!file.ok()) throw OutputError(where + ": cannot create the HDF5 file");
     WriteStringAttr(file, "format", "protofind-viewpack", where);
     WriteScalarAttr<std::int64_t>(file, "format_version", H5T_NATIVE_INT64, kViewPackFormatVersion, where);
@@ -227,6 +235,9 @@ ViewPack ReadViewPack(const fs::path& path) {
   if (H5Fis_hdf5(path.c_str()) <= 0) throw InputError(where + ": not an HDF5 file (or its header is damaged)");
   Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file.ok()) throw InputError(where + ": cannot be opened as HDF5 (truncated or damaged)");
+  H5F_info2_t info;
+  if (H5Fget_info2(file, &info) < 0) throw InputError(where + ": cannot be read as HDF5 (damaged)");
+  const bool metadata_checksums = info.super.version >= 2;  // superblock 2 and later: checksummed metadata throughout
   const std::string format = ReadStringAttr(file, "format", where);
   if (format != "protofind-viewpack") throw InputError(where + ": format is '" + format + "', not a protofind view pack");
   const auto version = ReadScalarAttr<std::int64_t>(file, "format_version", H5T_NATIVE_INT64, where);
@@ -238,6 +249,7 @@ ViewPack ReadViewPack(const fs::path& path) {
   if (version < 1) throw InputError(where + ": format_version " + std::to_string(version) + " is not a version");
   if (ReadStringAttr(file, "length_unit", where) != "m") throw InputError(where + ": length_unit is not metres");
   ViewPack pack;
+  pack.metadata_checksums = metadata_checksums;
   pack.tool_version = ReadStringAttr(file, "tool_version", where);
   pack.build_options_json = ReadStringAttr(file, "build_options", where);
   pack.pose_range_json = ReadStringAttr(file, "pose_range", where);

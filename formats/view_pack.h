@@ -14,10 +14,12 @@
 //       features           (m, 6) float32: x_px, y_px, direction_rad, x_m, y_m, z_m (object frame)
 //
 // Datasets are chunked, deflate-compressed and Fletcher-32 checked by HDF5; each level also
-// carries the SHA-256 of its datasets' bytes. The reader checks the format and versions, the
-// shapes of every dataset before it allocates, the offsets and parents, and the checksums, and
-// turns a damaged or foreign file into an InputError naming the file and the part; it never
-// crashes on one. Readable by h5dump and h5py.
+// carries the SHA-256 of its datasets' bytes. The file is written in HDF5 1.10's formats
+// (superblock 3), whose metadata (object headers with the attributes, group and chunk indexes)
+// is checksummed too. The reader checks the format and versions, the shapes of every dataset
+// before it allocates, the offsets and parents, and the checksums, and turns a damaged or
+// foreign file into an InputError naming the file and the part; it never crashes on one. Readable
+// by h5dump and h5py (with HDF5 1.10 or later).
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -50,6 +52,12 @@ struct ViewPack {
   std::string build_options_json;
   std::string pose_range_json;
   std::vector<ViewPackModel> models;
+  // Read: whether the file's HDF5 metadata (superblock, object headers with the attributes,
+  // group and chunk indexes) carries checksums, as WriteViewPack writes it (HDF5 1.10 formats).
+  // Packs written by protofind before 2026-12-18 have checksums on their datasets' data only:
+  // damage to their metadata can go unnoticed (or crash HDF5); rebuilding them adds them. The
+  // writer ignores it (it always writes them).
+  bool metadata_checksums = true;
 };
 
 // Writes through a temporary name; the bytes depend only on the pack (no timestamps).

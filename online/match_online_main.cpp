@@ -318,7 +318,11 @@ int Run(const Options& o) {
   std::vector<std::unique_ptr<SearchModels>> packs;
   std::vector<std::string> pack_names;
   for (const auto& p : o.packs) {
-    packs.push_back(std::make_unique<SearchModels>(ReadViewPack(p), p.string()));
+    const ViewPack pack = ReadViewPack(p);
+    if (!pack.metadata_checksums) {
+      PF_LOG_WARN("{}: written before view packs had metadata checksums (damage to its HDF5 metadata can go unnoticed); rebuild it to have them", p.string());
+    }
+    packs.push_back(std::make_unique<SearchModels>(pack, p.string()));
     pack_names.push_back(p.string());
     if (search.narrow.narrows_views() && ViewsWithin(*packs.back(), search.narrow) == 0) {
       PF_LOG_WARN("{}: none of its views lies inside --pose-range {}; it will find nothing", p.string(), o.pose_range.string());
