@@ -4,8 +4,13 @@
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -98,6 +103,201 @@ bool IsMeshFileExtension(const std::string& extension) {
   return std::any_of(std::begin(kExt), std::end(kExt), [&](const char* k) { return e == k; });
 }
 
+namespace {
+
+// What assimp gives for a file: the triangles of its meshes (node transforms applied), how many
+// meshes, and the unit and up axis the file states (0 and "" where it states none).
+struct Imported {
+  Mesh mesh;
+  std::size_t input_meshes = 0;
+  double file_units = 0.0;
+  std::string file_up;
+};
+
+Imported ImportWithAssimp(const std::string& name, const std::string& fmt, const MeshLoadOptions& options) {
+  Imported out;
+  Mesh& mesh = out.mesh;
+  Assimp::Importer importer;
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  const aiScene* scene =
+      importer.ReadFile(name, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices | aiProcess_SortByPType);
+  if (scene == nullptr) {
+    throw InputError(name + ": cannot be read as a mesh (" + importer.GetErrorString() + ")");
+  }
+  out.input_meshes = scene->mNumMeshes;
+  std::size_t triangles = 0;
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    const aiMesh* in = scene->mMeshes[m];
+    if (in->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) triangles += in->mNumFaces;
+  }
+  if (triangles > options.max_triangles) {
+    throw InputError(name + ": " + std::to_string(triangles) + " triangles, over the limit of " + std::to_string(options.max_triangles) +
+                     " (max_triangles)");
+  }
+  mesh.faces.reserve(triangles);
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    const aiMesh* in = scene->mMeshes[m];
+    if (!(in->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+    const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
+    for (unsigned v = 0; v < in->mNumVertices; ++v) {
+      const aiVector3D& p = in->mVertices[v];
+      mesh.vertices.emplace_back(p.x, p.y, p.z);
+    }
+    for (unsigned f = 0; f < in->mNumFaces; ++f) {
+      const aiFace& face = in->mFaces[f];
+      if (face.mNumIndices != 3) continue;
+      mesh.faces.push_back({base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]});
+    }
+  }
+  if (fmt == ".gltf" || fmt == ".glb" || fmt == ".dae") {
+    out.file_units = 1.0;
+    out.file_up = "+y";
+  } else if (fmt == ".3ds") {
+    out.file_up = "+y";
+  } else if (fmt == ".fbx") {
+    double unit_cm = 0.0;
+    float unit_cm_f = 0.0f;
+    if (Meta(scene, "UnitScaleFactor", &unit_cm) && unit_cm > 0) out.file_units = unit_cm / 100.0;
+    else if (Meta(scene, "UnitScaleFactor", &unit_cm_f) && unit_cm_f > 0) out.file_units = unit_cm_f / 100.0;
+    int up = -1, sign = 1;
+    if (Meta(scene, "UpAxis", &up) && up >= 0 && up <= 2) {
+      Meta(scene, "UpAxisSign", &sign);
+      out.file_up = std::string(sign < 0 ? "-" : "+") + "xyz"[up];
+    }
+  }
+  return out;
+}
+
+// The bytes of an import (or of its error) as the child process sends them.
+void PutBytes(std::string* out, const void* data, std::size_t n) { out->append(static_cast<const char*>(data), n); }
+template <class T>
+void PutValue(std::string* out, T v) {
+  PutBytes(out, &v, sizeof v);
+}
+std::string Encode(const Imported& m) {
+  std::string out;
+  PutValue<std::uint8_t>(&out, 0);
+  PutValue<std::uint64_t>(&out, m.input_meshes);
+  PutValue<double>(&out, m.file_units);
+  PutValue<std::uint64_t>(&out, m.file_up.size());
+  PutBytes(&out, m.file_up.data(), m.file_up.size());
+  PutValue<std::uint64_t>(&out, m.mesh.vertices.size());
+  for (const auto& v : m.mesh.vertices) PutBytes(&out, v.data(), 3 * sizeof(double));
+  PutValue<std::uint64_t>(&out, m.mesh.faces.size());
+  for (const auto& f : m.mesh.faces) PutBytes(&out, f.data(), 3 * sizeof(std::uint32_t));
+  return out;
+}
+std::string EncodeError(const std::string& message) {
+  std::string out;
+  PutValue<std::uint8_t>(&out, 1);
+  PutValue<std::uint64_t>(&out, message.size());
+  PutBytes(&out, message.data(), message.size());
+  return out;
+}
+
+// Reads what Encode wrote; false when the bytes run short (the child died while writing).
+bool Decode(const std::string& in, Imported* m, std::string* error) {
+  std::size_t at = 0;
+  auto take = [&](void* to, std::size_t n) {
+    if (in.size() - at < n) return false;
+    std::memcpy(to, in.data() + at, n);
+    at += n;
+    return true;
+  };
+  auto take_string = [&](std::string* s) {
+    std::uint64_t n = 0;
+    if (!take(&n, sizeof n) || in.size() - at < n) return false;
+    s->assign(in.data() + at, n);
+    at += n;
+    return true;
+  };
+  std::uint8_t status = 0;
+  if (!take(&status, 1)) return false;
+  if (status == 1) return take_string(error);
+  std::uint64_t meshes = 0, vertices = 0, faces = 0;
+  if (!take(&meshes, sizeof meshes) || !take(&m->file_units, sizeof m->file_units) || !take_string(&m->file_up) || !take(&vertices, sizeof vertices)) return false;
+  if (vertices > (in.size() - at) / (3 * sizeof(double))) return false;
+  m->input_meshes = meshes;
+  m->mesh.vertices.resize(vertices);
+  for (auto& v : m->mesh.vertices) take(v.data(), 3 * sizeof(double));
+  if (!take(&faces, sizeof faces) || faces > (in.size() - at) / (3 * sizeof(std::uint32_t))) return false;
+  m->mesh.faces.resize(faces);
+  for (auto& f : m->mesh.faces) take(f.data(), 3 * sizeof(std::uint32_t));
+  return at == in.size();
+}
+
+// ImportWithAssimp in a child process. A damaged file can make assimp abort (an assertion in its
+// triangulation: OFF files with a few bytes overwritten), loop for ever (COLLADA) or read out of
+// bounds: the child's death, or its silence past `timeout_s`, becomes an InputError naming the
+// file, and this process (a build of many models, a night's job) goes on. The child only runs
+// assimp and writes to the pipe: no threads, locks or output of this process are used there.
+Imported ImportIsolated(const std::string& name, const std::string& fmt, const MeshLoadOptions& options, double timeout_s) {
+  int fds[2];
+  if (pipe(fds) != 0) throw InputError(name + ": cannot start the mesh reader (pipe: " + std::strerror(errno) + ")");
+  const pid_t pid = fork();
+  if (pid < 0) {
+    close(fds[0]);
+    close(fds[1]);
+    throw InputError(name + ": cannot start the mesh reader (fork: " + std::strerror(errno) + ")");
+  }
+  if (pid == 0) {  // the child
+    close(fds[0]);
+    std::string bytes;
+    try {
+      bytes = Encode(ImportWithAssimp(name, fmt, options));
+    } catch (const std::exception& e) {
+      bytes = EncodeError(e.what());
+    }
+    for (std::size_t at = 0; at < bytes.size();) {
+      const ssize_t n = write(fds[1], bytes.data() + at, bytes.size() - at);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) _exit(2);
+      at += std::size_t(n);
+    }
+    _exit(0);
+  }
+  close(fds[1]);
+  std::string received;
+  bool timed_out = false;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  char buffer[1 << 16];
+  for (;;) {
+    const double left = std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
+    if (left <= 0) {
+      timed_out = true;
+      break;
+    }
+    pollfd p{fds[0], POLLIN, 0};
+    const int ready = poll(&p, 1, int(std::min(left * 1000 + 1, 60000.0)));
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready <= 0) continue;
+    const ssize_t n = read(fds[0], buffer, sizeof buffer);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;  // end of file: the child is done (or dead)
+    received.append(buffer, std::size_t(n));
+  }
+  close(fds[0]);
+  if (timed_out) kill(pid, SIGKILL);
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (timed_out) {
+    throw InputError(name + ": the mesh reader (assimp) did not finish in " + std::to_string(int(timeout_s)) + " s: a damaged file?");
+  }
+  if (WIFSIGNALED(status)) {
+    throw InputError(name + ": the mesh reader (assimp) failed on it (" + strsignal(WTERMSIG(status)) + "): a damaged or unsupported file");
+  }
+  Imported out;
+  std::string error;
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || !Decode(received, &out, &error)) {
+    throw InputError(name + ": the mesh reader (assimp) stopped without a result: a damaged or unsupported file");
+  }
+  if (!error.empty()) throw InputError(error);
+  return out;
+}
+
+}  // namespace
+
 LoadedMesh LoadMesh(const fs::path& path, const MeshLoadOptions& options) {
   options.Check();
   const std::string name = path.string();
@@ -122,7 +322,6 @@ LoadedMesh LoadMesh(const fs::path& path, const MeshLoadOptions& options) {
   // the importer to metres (COLLADA) and +y up.
   double file_units = 0.0;
   std::string file_up;
-  Assimp::Importer importer;
   if (fmt == ".ply") {
     mesh = ReadPly(ReadFileBytes(path), name);
     report.input_meshes = 1;
@@ -131,53 +330,13 @@ LoadedMesh LoadMesh(const fs::path& path, const MeshLoadOptions& options) {
                        std::to_string(options.max_triangles) + " (max_triangles)");
     }
   } else {
-    importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-    const aiScene* scene = importer.ReadFile(
-        name, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices | aiProcess_SortByPType);
-    if (scene == nullptr) {
-      throw InputError(name + ": cannot be read as a mesh (" + importer.GetErrorString() + ")");
-    }
-    report.input_meshes = scene->mNumMeshes;
-    std::size_t triangles = 0;
-    for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
-      const aiMesh* in = scene->mMeshes[m];
-      if (in->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) triangles += in->mNumFaces;
-    }
-    if (triangles > options.max_triangles) {
-      throw InputError(name + ": " + std::to_string(triangles) + " triangles, over the limit of " +
-                       std::to_string(options.max_triangles) + " (max_triangles)");
-    }
-    mesh.faces.reserve(triangles);
-    for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
-      const aiMesh* in = scene->mMeshes[m];
-      if (!(in->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
-      const auto base = static_cast<std::uint32_t>(mesh.vertices.size());
-      for (unsigned v = 0; v < in->mNumVertices; ++v) {
-        const aiVector3D& p = in->mVertices[v];
-        mesh.vertices.emplace_back(p.x, p.y, p.z);
-      }
-      for (unsigned f = 0; f < in->mNumFaces; ++f) {
-        const aiFace& face = in->mFaces[f];
-        if (face.mNumIndices != 3) continue;
-        mesh.faces.push_back({base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]});
-      }
-    }
-    if (fmt == ".gltf" || fmt == ".glb" || fmt == ".dae") {
-      file_units = 1.0;
-      file_up = "+y";
-    } else if (fmt == ".3ds") {
-      file_up = "+y";
-    } else if (fmt == ".fbx") {
-      double unit_cm = 0.0;
-      float unit_cm_f = 0.0f;
-      if (Meta(scene, "UnitScaleFactor", &unit_cm) && unit_cm > 0) file_units = unit_cm / 100.0;
-      else if (Meta(scene, "UnitScaleFactor", &unit_cm_f) && unit_cm_f > 0) file_units = unit_cm_f / 100.0;
-      int up = -1, sign = 1;
-      if (Meta(scene, "UpAxis", &up) && up >= 0 && up <= 2) {
-        Meta(scene, "UpAxisSign", &sign);
-        file_up = std::string(sign < 0 ? "-" : "+") + "xyz"[up];
-      }
-    }
+    // Two minutes and a second per 100 kB: a file at the size limit may take its time; a COLLADA
+    // file that sends assimp into a loop is given up on.
+    Imported imported = ImportIsolated(name, fmt, options, 120.0 + double(bytes) / 1e5);
+    mesh = std::move(imported.mesh);
+    report.input_meshes = imported.input_meshes;
+    file_units = imported.file_units;
+    file_up = imported.file_up;
   }
 
   if (options.units != "auto") {

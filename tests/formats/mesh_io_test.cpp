@@ -137,6 +137,15 @@ TEST(MeshIo, BadFilesGiveClearErrors) {
   bytes.resize(bytes.size() - 60);
   WriteFileAtomic(dir / "cut.stl", bytes);
   ExpectInputError(dir / "cut.stl", {}, "cut.stl");
+
+  // An OFF file with a NUL byte in a face line: assimp 5.2 aborts on it (an assertion in its
+  // triangulation). It reads in a child process, so this is an InputError here, and the mesh
+  // beside it still loads.
+  using namespace std::string_literals;
+  WriteFileAtomic(dir / "nul.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 3\n3 0 2\0 3\n3 1 2 3\n"s);
+  ExpectInputError(dir / "nul.off", {}, "the mesh reader (assimp) failed on it");
+  WriteFileAtomic(dir / "good.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 3\n3 0 2 3\n3 1 2 3\n");
+  EXPECT_EQ(LoadMesh(dir / "good.off").mesh.faces.size(), 4u);
 }
 
 TEST(MeshIo, PlyEncodingsAndPolygonsReadTheSame) {
