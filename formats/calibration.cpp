@@ -1,5 +1,6 @@
 #include "formats/calibration.h"
 
+#include <Eigen/LU>
 #include <opencv2/core.hpp>
 #include <yaml-cpp/yaml.h>
 
@@ -23,6 +24,28 @@ bool CameraCalibration::has_distortion() const {
 
 namespace {
 
+// fs[name] >> *out, with OpenCV's complaint about a malformed field (a matrix whose data does
+// not match its rows and cols, a sequence where a number belongs) an InputError naming the file
+// and the field instead of OpenCV's assertion.
+template <class T>
+void ReadField(const cv::FileStorage& fs, const char* name, const std::string& where, T* out) {
+  try {
+    fs[name] >> *out;
+  } catch (const cv::Exception& e) {
+    throw InputError(where + ": field '" + name + "' cannot be read (" + e.err + ")");
+  }
+}
+
+// A matrix field read as one channel of doubles (a matrix of several channels is no calibration's).
+cv::Mat ReadMatrix(const cv::FileStorage& fs, const char* name, const std::string& where) {
+  cv::Mat m;
+  ReadField(fs, name, where, &m);
+  if (m.empty()) return m;
+  if (m.channels() != 1 || m.dims != 2) throw InputError(where + ": field '" + std::string(name) + "' is not a plain matrix");
+  m.convertTo(m, CV_64F);
+  return m;
+}
+
 // InputError naming `where` for a number of coefficients the calibration's model does not have.
 void CheckDistortion(const CameraCalibration& c, const std::string& where) {
   const std::size_t n = c.distortion.size();
@@ -40,18 +63,18 @@ CameraCalibration FromOpenCv(const fs::path& path, std::optional<std::pair<int, 
   } catch (const cv::Exception& e) {
     throw InputError(where + ": not a valid OpenCV FileStorage file (" + e.msg + ")");
   }
+  if (!fs.root().isMap()) throw InputError(where + ": holds no named fields (not an OpenCV calibration file)");
   cv::Mat k;
   std::string used;
   for (const char* name : {"camera_matrix", "K", "M1", "cameraMatrix"}) {
     if (!fs[name].empty()) {
-      fs[name] >> k;
+      k = ReadMatrix(fs, name, where);
       used = name;
       break;
     }
   }
   if (k.empty()) throw InputError(where + ": no camera matrix (camera_matrix, K or M1)");
   if (k.rows != 3 || k.cols != 3) throw InputError(where + ": " + used + " is " + std::to_string(k.rows) + "x" + std::to_string(k.cols) + ", not 3x3");
-  k.convertTo(k, CV_64F);
   CameraCalibration c;
   c.camera.fx = k.at<double>(0, 0);
   c.camera.fy = k.at<double>(1, 1);
@@ -59,18 +82,24 @@ CameraCalibration FromOpenCv(const fs::path& path, std::optional<std::pair<int, 
   c.camera.cy = k.at<double>(1, 2);
   for (const char* name : {"distortion_coefficients", "D", "D1", "distCoeffs"}) {
     if (!fs[name].empty()) {
-      cv::Mat d;
-      fs[name] >> d;
-      d.convertTo(d, CV_64F);
+      const cv::Mat d = ReadMatrix(fs, name, where);
       for (int i = 0; i < int(d.total()); ++i) c.distortion.push_back(d.at<double>(i));
       break;
     }
   }
   int w = 0, h = 0;
-  if (!fs["image_width"].empty()) fs["image_width"] >> w;
-  else if (!fs["width"].empty()) fs["width"] >> w;
-  if (!fs["image_height"].empty()) fs["image_height"] >> h;
-  else if (!fs["height"].empty()) fs["height"] >> h;
+  for (const char* name : {"image_width", "width"}) {
+    if (!fs[name].empty()) {
+      ReadField(fs, name, where, &w);
+      break;
+    }
+  }
+  for (const char* name : {"image_height", "height"}) {
+    if (!fs[name].empty()) {
+      ReadField(fs, name, where, &h);
+      break;
+    }
+  }
   if ((w <= 0 || h <= 0) && fallback) {
     // The file does not say its image size: the frames' is taken, if the principal point is
     // plausible for it (a calibration of another resolution puts it far off the middle).
@@ -87,7 +116,7 @@ CameraCalibration FromOpenCv(const fs::path& path, std::optional<std::pair<int, 
 }
 
 std::vector<double> Data(const YAML::Node& node, const std::string& where, const std::string& field, std::size_t n) {
-  if (!node || !node["data"] || !node["data"].IsSequence()) throw InputError(where + ": field '" + field + ".data' is missing");
+  if (!node || !node.IsMap() || !node["data"] || !node["data"].IsSequence()) throw InputError(where + ": field '" + field + ".data' is missing");
   std::vector<double> v;
   try {
     for (const auto& x : node["data"]) v.push_back(x.as<double>());
@@ -224,21 +253,20 @@ StereoCalibration ReadStereoCalibration(const fs::path& intrinsics, const fs::pa
   s.left = ReadCameraCalibration(intrinsics, size);
   // The right camera: M2 / D2 of the same file.
   {
-    cv::FileStorage fs(intrinsics.string(), cv::FileStorage::READ);
-    cv::Mat m2, d2;
-    fs["M2"] >> m2;
-    fs["D2"] >> d2;
+    cv::FileStorage fs(intrinsics.string(), cv::FileStorage::READ);  // read as the left camera just now
+    const cv::Mat m2 = ReadMatrix(fs, "M2", intrinsics.string()), d2 = ReadMatrix(fs, "D2", intrinsics.string());
     if (m2.empty()) throw InputError(intrinsics.string() + ": M2 (the right camera matrix) is missing");
-    m2.convertTo(m2, CV_64F);
+    if (m2.rows != 3 || m2.cols != 3) throw InputError(intrinsics.string() + ": M2 is " + std::to_string(m2.rows) + "x" + std::to_string(m2.cols) + ", not 3x3");
     s.right = s.left;
     s.right.camera.fx = m2.at<double>(0, 0);
     s.right.camera.fy = m2.at<double>(1, 1);
     s.right.camera.cx = m2.at<double>(0, 2);
     s.right.camera.cy = m2.at<double>(1, 2);
     s.right.distortion.clear();
-    if (!d2.empty()) {
-      d2.convertTo(d2, CV_64F);
-      for (int i = 0; i < int(d2.total()); ++i) s.right.distortion.push_back(d2.at<double>(i));
+    for (int i = 0; i < int(d2.total()); ++i) s.right.distortion.push_back(d2.at<double>(i));
+    s.right.camera.Check(intrinsics.string() + " (M2)");
+    for (double d : s.right.distortion) {
+      if (!std::isfinite(d)) throw InputError(intrinsics.string() + ": D2's coefficients must be finite");
     }
     CheckDistortion(s.right, intrinsics.string() + " (D2)");
   }
@@ -249,12 +277,11 @@ StereoCalibration ReadStereoCalibration(const fs::path& intrinsics, const fs::pa
   } catch (const cv::Exception& e) {
     throw InputError(where + ": not a valid OpenCV FileStorage file (" + e.msg + ")");
   }
+  if (!fs.root().isMap()) throw InputError(where + ": holds no named fields (not an OpenCV extrinsics file)");
   auto read = [&](const char* name, int rows, int cols) {
-    cv::Mat m;
-    fs[name] >> m;
+    const cv::Mat m = ReadMatrix(fs, name, where);
     if (m.empty()) throw InputError(where + ": field '" + std::string(name) + "' is missing");
     if (m.rows * m.cols != rows * cols) throw InputError(where + ": field '" + std::string(name) + "' is not " + std::to_string(rows) + "x" + std::to_string(cols));
-    m.convertTo(m, CV_64F);
     return m.reshape(1, rows);
   };
   auto to3 = [](const cv::Mat& m) {
@@ -276,6 +303,14 @@ StereoCalibration ReadStereoCalibration(const fs::path& intrinsics, const fs::pa
     }
   s.P1.col(3) /= units_per_metre;
   s.P2.col(3) /= units_per_metre;
+  for (const auto& [name, r] : {std::pair{"R", &s.R}, std::pair{"R1", &s.R1}, std::pair{"R2", &s.R2}}) {
+    if (!r->allFinite() || !(*r * r->transpose()).isApprox(Eigen::Matrix3d::Identity(), 1e-6) || !(r->determinant() > 0)) {
+      throw InputError(where + ": field '" + std::string(name) + "' is not a rotation");
+    }
+  }
+  for (const auto& [name, pm] : {std::pair{"P1", &s.P1}, std::pair{"P2", &s.P2}}) {
+    if (!pm->allFinite() || !((*pm)(0, 0) > 0) || !((*pm)(1, 1) > 0)) throw InputError(where + ": field '" + std::string(name) + "' is not a projection (finite, focal lengths > 0)");
+  }
   s.baseline_m = s.T.norm();
   if (!(s.baseline_m >= 0.01 && s.baseline_m <= 5)) {
     throw InputError(where + ": the baseline comes out as " + std::to_string(s.baseline_m) +

@@ -37,6 +37,7 @@ void ReadImageList(const fs::path& list, std::vector<fs::path>* left, std::vecto
   } catch (const cv::Exception& e) {
     throw InputError(list.string() + ": not an OpenCV FileStorage file (" + e.msg + ")");
   }
+  if (!fs.root().isMap()) throw InputError(list.string() + ": holds no named fields (not an OpenCV image list)");
   const cv::FileNode n = fs["imagelist"];
   if (n.type() != cv::FileNode::SEQ) throw InputError(list.string() + ": no 'imagelist' sequence");
   std::vector<fs::path> all;
