@@ -157,6 +157,18 @@ TEST(MatchOnline, BadInputGivesClearMessages) {
   expect(d.Args(pack, (d.dir / "empty.yml").string(), image), 3, "no camera matrix");
   WriteFileAtomic(d.dir / "ros.yaml", "image_width: 640\nimage_height: 480\ncamera_matrix: {rows: 3, cols: 3, data: [525, 0, 319.5, 0, 525]}\n");
   expect(d.Args(pack, (d.dir / "ros.yaml").string(), image), 3, "camera_matrix.data");
+  // Malformed fields (OpenCV asserts on them): a matrix whose data is short of rows x cols, a
+  // size that is a sequence, a file whose root is a sequence, a ROS matrix that is a number.
+  WriteFileAtomic(d.dir / "short.yml",
+                  "%YAML:1.0\nimage_width: 640\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 525., 0. ]\n");
+  expect(d.Args(pack, (d.dir / "short.yml").string(), image), 3, "field 'camera_matrix' cannot be read");
+  WriteFileAtomic(d.dir / "width.yml", "%YAML:1.0\nimage_width: [ 1, 2 ]\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+                                       "   data: [ 525., 0., 319.5, 0., 525., 239.5, 0., 0., 1. ]\n");
+  expect(d.Args(pack, (d.dir / "width.yml").string(), image), 3, "width.yml");
+  WriteFileAtomic(d.dir / "list.yml", "%YAML:1.0\n- 1\n- 2\n");
+  expect(d.Args(pack, (d.dir / "list.yml").string(), image), 3, "holds no named fields");
+  WriteFileAtomic(d.dir / "ros_scalar.yaml", "image_width: 640\nimage_height: 480\ncamera_matrix: 525\n");
+  expect(d.Args(pack, (d.dir / "ros_scalar.yaml").string(), image), 3, "camera_matrix.data");
   // A ROS camera_info file that is right works.
   WriteFileAtomic(d.dir / "ros_ok.yaml",
                   "image_width: 640\nimage_height: 480\ncamera_name: head\ncamera_matrix: {rows: 3, cols: 3, data: [525, 0, 319.5, 0, 525, 239.5, 0, 0, 1]}\n"
