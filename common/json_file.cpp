@@ -14,7 +14,7 @@ nlohmann::json ReadJsonFile(const std::filesystem::path& path, const std::string
   }
   if (format.empty()) return doc;
   if (!doc.is_object() || !doc.contains("format") || !doc["format"].is_string() || doc["format"] != format) {
-    const std::string found = doc.is_object() && doc.contains("format") ? doc["format"].dump() : "none";
+    const std::string found = doc.is_object() && doc.contains("format") ? JsonText(doc["format"]) : "none";
     throw InputError(path.string() + ": not a " + format + " file (\"format\" is " + found + ", expected \"" + format + "\")");
   }
   if (doc.contains("format_version")) {
@@ -27,5 +27,7 @@ nlohmann::json ReadJsonFile(const std::filesystem::path& path, const std::string
   }
   return doc;
 }
+
+std::string JsonText(const nlohmann::json& j, int indent) { return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace); }
 
 }  // namespace protofind

@@ -10,6 +10,7 @@
 
 #include "common/error.h"
 #include "common/files.h"
+#include "common/json_file.h"
 
 namespace fs = std::filesystem;
 
@@ -44,7 +45,7 @@ nlohmann::json ToJson(const YAML::Node& node) {
 
 double Field(const nlohmann::json& obj, const std::string& key, const std::string& where, const std::string& prefix) {
   if (!obj.contains(key)) throw InputError(where + ": field '" + prefix + key + "' is missing");
-  if (!obj[key].is_number()) throw InputError(where + ": field '" + prefix + key + "' must be a number, found " + obj[key].dump());
+  if (!obj[key].is_number()) throw InputError(where + ": field '" + prefix + key + "' must be a number, found " + JsonText(obj[key]));
   return obj[key].get<double>();
 }
 
@@ -67,7 +68,7 @@ Eigen::Vector3d Vec3(const nlohmann::json& obj, const std::string& key, const st
   if (!obj.contains(key)) throw InputError(where + ": field '" + prefix + key + "' is missing");
   const auto& a = obj[key];
   if (!a.is_array() || a.size() != 3 || !a[0].is_number() || !a[1].is_number() || !a[2].is_number()) {
-    throw InputError(where + ": field '" + prefix + key + "' must be three numbers [x, y, z], found " + a.dump());
+    throw InputError(where + ": field '" + prefix + key + "' must be three numbers [x, y, z], found " + JsonText(a));
   }
   return {a[0].get<double>(), a[1].get<double>(), a[2].get<double>()};
 }
@@ -137,8 +138,8 @@ PoseRange DerivePoseRange(const WorldDescription& w, const std::string& where) {
           const double lat = std::asin(std::clamp(to_camera.z() / d, -1.0, 1.0));
           // Roll: the angle between image-up and the object's +z as the camera sees it there.
           const Eigen::Vector3d c2 = world_from_camera.transpose() * (centre + Eigen::Vector3d(0, 0, 0.01) - w.camera_position_m);
-          const Eigen::Vector2d up = w.camera.Project(c2) - px;
-          const double roll = std::atan2(up.x(), -up.y());
+          const Eigen::Vector2d object_up = w.camera.Project(c2) - px;
+          const double roll = std::atan2(object_up.x(), -object_up.y());
           lat_lo = std::min(lat_lo, lat);
           lat_hi = std::max(lat_hi, lat);
           d_lo = std::min(d_lo, d);
@@ -231,7 +232,7 @@ PoseRange PoseRangeFromJson(const nlohmann::json& doc, const std::string& where)
 
 void WritePoseRange(const fs::path& path, const PoseRange& range) {
   range.Check(path.string());
-  WriteFileAtomic(path, range.ToJson().dump(2) + "\n");
+  WriteFileAtomic(path, JsonText(range.ToJson(), 2) + "\n");
 }
 
 }  // namespace protofind

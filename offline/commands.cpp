@@ -8,17 +8,18 @@
 #include <thread>
 
 #include "common/error.h"
+#include "common/json_file.h"
 #include "common/log.h"
 #include "formats/mesh_io.h"
 #include "offline/align/morph_models.h"
 #include "offline/database/make_database.h"
-#include "offline/select/bench_selection.h"
-#include "offline/views/build_views.h"
-#include "offline/scenes/render_scenes.h"
 #include "offline/eval/evaluate.h"
+#include "offline/scenes/render_scenes.h"
+#include "offline/select/bench_selection.h"
 #include "offline/select/selection.h"
 #include "offline/sources/fetch.h"
 #include "offline/sources/model_server.h"
+#include "offline/views/build_views.h"
 
 namespace protofind {
 namespace {
@@ -68,7 +69,7 @@ Command AlignModelsCommand(const std::string& cl) {
             AddAlignFlags(app, &o->align);
             return [o, cl] {
               const auto report = AlignModels(*o, cl);
-              std::cout << report["result"].dump(2) << "\n";
+              std::cout << JsonText(report["result"], 2) << "\n";
               PF_LOG_INFO("align-models: mean distance {:.3f} mm in {:.2f} s", 1000 * report["result"]["mean_distance_m"].get<double>(),
                           report["seconds"].get<double>());
               return 0;
@@ -398,7 +399,7 @@ Command MeshInfoCommand(const std::string&) {
               nlohmann::json j = m.report.ToJson();
               j["size_m"] = {box.size().x(), box.size().y(), box.size().z()};
               j["area_m2"] = SurfaceArea(m.mesh);
-              std::cout << j.dump(2) << "\n";
+              std::cout << JsonText(j, 2) << "\n";
               return 0;
             };
           }};

@@ -93,7 +93,7 @@ int Run(const Options& o) {
   const nlohmann::json summary = {{"pairs", left.size()}, {"pairs_used", r.used_pairs.size()}, {"rms_left_px", r.rms_left},
                                   {"rms_right_px", r.rms_right}, {"rms_stereo_px", r.rms_stereo}, {"baseline", baseline},
                                   {"intrinsics", (o.out / "intrinsics.yml").string()}, {"extrinsics", (o.out / "extrinsics.yml").string()}};
-  std::cout << summary.dump() << std::endl;
+  std::cout << JsonText(summary) << std::endl;
   PF_LOG_INFO("calibrate-stereo: {} of {} pairs used, RMS {:.3f} px, baseline {:.4f} (unit of --square)", r.used_pairs.size(), left.size(),
               r.rms_stereo, baseline);
   return 0;

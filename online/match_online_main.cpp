@@ -26,6 +26,7 @@
 #include "common/error.h"
 #include "common/files.h"
 #include "common/hash.h"
+#include "common/json_file.h"
 #include "common/log.h"
 #include "common/stop_signals.h"
 #include "common/threading.h"
@@ -34,13 +35,13 @@
 #include "formats/detections.h"
 #include "formats/pose_range_io.h"
 #include "formats/view_pack.h"
-#include "online/search/gradient_pyramid.h"
-#include "online/refine/match_refinement.h"
-#include "online/refine/pose_refinement.h"
-#include "online/search/shape_search.h"
 #include "online/belief/hypotheses.h"
 #include "online/io/frame_source.h"
 #include "online/io/undistorter.h"
+#include "online/refine/match_refinement.h"
+#include "online/refine/pose_refinement.h"
+#include "online/search/gradient_pyramid.h"
+#include "online/search/shape_search.h"
 #include "online/stereo/rectifier.h"
 #include "online/stereo/stereo_scale.h"
 
@@ -425,8 +426,8 @@ int Run(const Options& o) {
       made_with = record.get();
       nlohmann::json line = made_with;
       line["type"] = "run";
-      std::cout << line.dump() << "\n";
-      if (!o.overlay.empty()) WriteFileAtomic(o.overlay / "made_with.json", made_with.dump(1) + "\n");
+      std::cout << JsonText(line) << "\n";
+      if (!o.overlay.empty()) WriteFileAtomic(o.overlay / "made_with.json", JsonText(made_with, 1) + "\n");
     }
     if (frame.cols != calib->camera.width || frame.rows != calib->camera.height) {
       throw InputError(name + ": the frame is " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) + ", the calibration " +
@@ -616,7 +617,7 @@ int Run(const Options& o) {
         line["stereo"] = nullptr;  // the object was not found again in the right image
         line["stereo_failure"] = sc.failure;
       }
-      std::cout << line.dump() << "\n";
+      std::cout << JsonText(line) << "\n";
       Detection d;
       d.scene_id = o.scene_id;
       d.im_id = im_id;
@@ -666,10 +667,9 @@ int Run(const Options& o) {
     }
     nlohmann::json support = nlohmann::json::object();
     for (const auto& [model, ok] : belief.model_supports) support[model_names[std::size_t(model)]] = ok;
-    std::cout << nlohmann::json({{"type", "frame"}, {"frame", job.index}, {"source", name}, {"im_id", im_id}, {"detections", found.size()},
+    std::cout << JsonText(nlohmann::json({{"type", "frame"}, {"frame", job.index}, {"source", name}, {"im_id", im_id}, {"detections", found.size()},
                                  {"hypotheses", hyps}, {"model_supports", support}, {"time_s", seconds},
-                                 {"tracking", {{"narrowed_packs", narrowed}, {"fallbacks", fallbacks}}}})
-                     .dump()
+                                 {"tracking", {{"narrowed_packs", narrowed}, {"fallbacks", fallbacks}}}}))
               << "\n";
     std::cout.flush();
     if (!overlay.empty()) {
@@ -749,14 +749,13 @@ int Run(const Options& o) {
   if (!o.bop.empty()) {
     WriteBopCsv(o.bop, bop);
     // BOP's CSV has no room for it: the record beside it.
-    if (!made_with.is_null()) WriteFileAtomic(fs::path(o.bop.string() + ".made_with.json"), made_with.dump(1) + "\n");
+    if (!made_with.is_null()) WriteFileAtomic(fs::path(o.bop.string() + ".made_with.json"), JsonText(made_with, 1) + "\n");
   }
-  std::cout << nlohmann::json({{"type", "summary"}, {"frames", frame_index}, {"detections", total},
+  std::cout << JsonText(nlohmann::json({{"type", "summary"}, {"frames", frame_index}, {"detections", total},
                                {"time_per_frame_s", frame_index ? total_time / frame_index : 0.0},
                                {"wall_time_per_frame_s", frame_index ? wall_time / frame_index : 0.0}, {"frames_in_flight", in_flight},
                                {"interrupted", interrupted},
-                               {"camera_stopped", camera_stopped}})
-                   .dump()
+                               {"camera_stopped", camera_stopped}}))
             << std::endl;
   PF_LOG_INFO("match-online: {} frames, {} detections, {:.3f} s per frame{}", frame_index, total, frame_index ? total_time / frame_index : 0.0,
               interrupted ? " (stopped by a signal)" : "");

@@ -11,6 +11,7 @@
 #include "common/error.h"
 #include "common/files.h"
 #include "common/hash.h"
+#include "common/json_file.h"
 #include "common/log.h"
 #include "common/threading.h"
 #include "common/version.h"
@@ -46,7 +47,7 @@ nlohmann::json AlignModels(const AlignModelsOptions& options, const std::string&
                            {"source", {{"file", options.source.string()}, {"sha256", Sha256File(options.source)}, {"load", source.report.ToJson()}}},
                            {"target", {{"file", options.target.string()}, {"sha256", Sha256File(options.target)}, {"load", target.report.ToJson()}}},
                            {"result", a.ToJson()}, {"seconds", seconds}};
-  if (!options.json.empty()) WriteFileAtomic(options.json, report.dump(1));
+  if (!options.json.empty()) WriteFileAtomic(options.json, JsonText(report, 1));
   return report;
 }
 
@@ -215,7 +216,7 @@ MorphModelsSummary MorphModels(const MorphModelsOptions& options, const std::str
       {"pairs", pair_list},
       {"models", models}};
   summary.manifest = options.out / "manifest.json";
-  WriteFileAtomic(summary.manifest, manifest.dump(1));
+  WriteFileAtomic(summary.manifest, JsonText(manifest, 1));
   if (!options.picture.empty()) WritePicture(options.picture, picture_rows);
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
   return summary;

@@ -9,6 +9,7 @@
 #include "common/error.h"
 #include "common/files.h"
 #include "common/hash.h"
+#include "common/json_file.h"
 #include "common/log.h"
 #include "common/progress.h"
 #include "common/random.h"
@@ -252,9 +253,9 @@ MakeDatabaseSummary MakeDatabase(const MakeDatabaseOptions& options, const std::
                           {"models", truth_models}};
   nlohmann::json qdoc = {{"format", "protofind-queries"}, {"format_version", 1}, {"made_with", provenance},
                          {"queries", queries}};
-  WriteFileAtomic(options.out / "truth.json", truth.dump(1));
-  WriteFileAtomic(options.out / "queries.json", qdoc.dump(1));
-  WriteFileAtomic(options.out / "catalog.json", catalog.dump(1));  // last: its presence means complete
+  WriteFileAtomic(options.out / "truth.json", JsonText(truth, 1));
+  WriteFileAtomic(options.out / "queries.json", JsonText(qdoc, 1));
+  WriteFileAtomic(options.out / "catalog.json", JsonText(catalog, 1));  // last: its presence means complete
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;
 }

@@ -12,8 +12,8 @@
 #include "common/error.h"
 #include "common/files.h"
 #include "common/hash.h"
-#include "common/version.h"
 #include "common/json_file.h"
+#include "common/version.h"
 #include "formats/detections.h"
 #include "formats/mesh_io.h"
 #include "offline/eval/pose_metrics.h"
@@ -422,7 +422,7 @@ nlohmann::json Evaluate(const EvalOptions& o) {
   double time = 0;
   for (const auto& [k, v] : times) time += v;
   report["overall"]["time_per_frame_s"] = times.empty() ? nlohmann::json(nullptr) : nlohmann::json(time / double(times.size()));
-  if (!o.json.empty()) WriteFileAtomic(o.json, report.dump(1) + "\n");
+  if (!o.json.empty()) WriteFileAtomic(o.json, JsonText(report, 1) + "\n");
   return report;
 }
 

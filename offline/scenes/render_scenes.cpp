@@ -11,6 +11,7 @@
 #include "common/error.h"
 #include "common/files.h"
 #include "common/hash.h"
+#include "common/json_file.h"
 #include "common/log.h"
 #include "common/progress.h"
 #include "common/random.h"
@@ -243,11 +244,10 @@ RenderScenesSummary RenderScenes(const RenderScenesOptions& o, const std::string
     }
     models_info[std::to_string(i + 1)] = info;
   }
-  WriteFileAtomic(o.out / "models" / "models_info.json", models_info.dump(1) + "\n");
+  WriteFileAtomic(o.out / "models" / "models_info.json", JsonText(models_info, 1) + "\n");
   constexpr double kDepthScale = 0.1;  // depth_mm = value * 0.1: up to 6.5 m in 16 bits
-  WriteFileAtomic(o.out / "camera.json", nlohmann::json{{"fx", cam.fx}, {"fy", cam.fy}, {"cx", cam.cx}, {"cy", cam.cy},
-                                                        {"width", cam.width}, {"height", cam.height}, {"depth_scale", kDepthScale}}
-                                             .dump(1) + "\n");
+  WriteFileAtomic(o.out / "camera.json", JsonText(nlohmann::json{{"fx", cam.fx}, {"fy", cam.fy}, {"cx", cam.cx}, {"cy", cam.cy},
+                                                        {"width", cam.width}, {"height", cam.height}, {"depth_scale", kDepthScale}}, 1) + "\n");
   WriteCalibration(o.out / "calibration", cam, o.stereo, o.baseline_m);
 
   nlohmann::json scene_camera = nlohmann::json::object(), scene_gt = nlohmann::json::object(), scene_gt_info = nlohmann::json::object();
@@ -431,15 +431,15 @@ RenderScenesSummary RenderScenes(const RenderScenesOptions& o, const std::string
   }
   progress.Finish();
   summary.mean_visible /= std::max<std::size_t>(1, summary.frames);
-  WriteFileAtomic(scene_dir / "scene_camera.json", scene_camera.dump(1) + "\n");
-  WriteFileAtomic(scene_dir / "scene_gt.json", scene_gt.dump(1) + "\n");
-  WriteFileAtomic(scene_dir / "scene_gt_info.json", scene_gt_info.dump(1) + "\n");
+  WriteFileAtomic(scene_dir / "scene_camera.json", JsonText(scene_camera, 1) + "\n");
+  WriteFileAtomic(scene_dir / "scene_gt.json", JsonText(scene_gt, 1) + "\n");
+  WriteFileAtomic(scene_dir / "scene_gt_info.json", JsonText(scene_gt_info, 1) + "\n");
   nlohmann::json made = {{"format", "protofind-scenes"}, {"format_version", 1}, {"tool_version", kVersion}, {"command_line", command_line},
                          {"seed", o.seed}, {"frames", o.frames}, {"stereo", o.stereo}, {"baseline_m", o.baseline_m},
                          {"pose_range", range.ToJson()}, {"camera", cam.ToJson()}, {"clutter", o.clutter}, {"occlusion", o.occlusion},
                          {"scale_range", {o.scale_min, o.scale_max}}, {"noise", o.noise}, {"blur_px", o.blur_px}};
   if (!o.pose_range.empty()) made["pose_range_sha256"] = Sha256File(o.pose_range);
-  WriteFileAtomic(o.out / "made_with.json", made.dump(1) + "\n");
+  WriteFileAtomic(o.out / "made_with.json", JsonText(made, 1) + "\n");
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;
 }

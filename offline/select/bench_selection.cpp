@@ -11,8 +11,8 @@
 
 #include "common/error.h"
 #include "common/files.h"
-#include "common/json_file.h"
 #include "common/hash.h"
+#include "common/json_file.h"
 #include "common/threading.h"
 #include "common/version.h"
 #include "formats/mesh_io.h"
@@ -155,7 +155,7 @@ nlohmann::json BenchSelection(const BenchSelectionOptions& options, std::ostream
                            {"options", options.selection.ToJson()},
                            {"queries", nq}, {"raw_precision", raw}, {"precision", precision}, {"recall", recall},
                            {"table_1", table_json}, {"per_query", per_query}, {"seconds", seconds}};
-  if (!options.json.empty()) WriteFileAtomic(options.json, report.dump(1));
+  if (!options.json.empty()) WriteFileAtomic(options.json, JsonText(report, 1));
   return report;
 }
 

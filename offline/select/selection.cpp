@@ -7,8 +7,8 @@
 
 #include "common/error.h"
 #include "common/files.h"
-#include "common/json_file.h"
 #include "common/hash.h"
+#include "common/json_file.h"
 #include "common/log.h"
 #include "common/threading.h"
 #include "common/version.h"
@@ -199,7 +199,7 @@ SelectModelsSummary SelectModels(const SelectModelsOptions& options, const std::
       {"models", out_models},
       {"failed", failed},
       {"distance_matrix", sel.distance_matrix}};
-  WriteFileAtomic(options.out, doc.dump(1));
+  WriteFileAtomic(options.out, JsonText(doc, 1));
   if (!options.picture.empty()) {
     WriteContactSheet(options.picture, sheet, sel.inlier_cluster, "query: " + manifest.value("query", std::string("?")) + "   (" +
                                                   std::to_string(summary.inliers) + " of " + std::to_string(loaded.size()) +

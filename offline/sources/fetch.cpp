@@ -102,7 +102,7 @@ FetchSummary FetchModels(const FetchOptions& options, const std::string& command
       {"models", models},
       {"rejected", rejected}};
   summary.manifest = options.out / "manifest.json";
-  WriteFileAtomic(summary.manifest, manifest.dump(2));
+  WriteFileAtomic(summary.manifest, JsonText(manifest, 2));
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;
 }

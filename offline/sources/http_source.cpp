@@ -11,6 +11,7 @@
 #include "common/error.h"
 #include "common/files.h"
 #include "common/hash.h"
+#include "common/json_file.h"
 #include "common/log.h"
 #include "offline/sources/model_source.h"
 
@@ -280,7 +281,7 @@ class HttpSource : public ModelSource {
     const fs::path index = IndexPath(uid);
     if (index.empty()) return;
     try {
-      WriteFileAtomic(index, nlohmann::json{{"source", Describe()}, {"uid", uid}, {"sha256", sha}}.dump());
+      WriteFileAtomic(index, JsonText(nlohmann::json{{"source", Describe()}, {"uid", uid}, {"sha256", sha}}));
     } catch (const Error& e) {
       PF_LOG_WARN("download cache: {}", e.what());
     }

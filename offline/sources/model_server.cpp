@@ -7,6 +7,7 @@
 #include "common/error.h"
 #include "common/files.h"
 #include "common/hash.h"
+#include "common/json_file.h"
 #include "common/log.h"
 #include "offline/sources/model_source.h"
 
@@ -96,7 +97,7 @@ struct ModelServer::Impl {
     nlohmann::json doc = {{"results", results},
                           {"cursors", {{"next", more ? nlohmann::json(std::to_string(cursor + count)) : nlohmann::json()},
                                        {"previous", nullptr}}}};
-    res.set_content(doc.dump(), "application/json");
+    res.set_content(JsonText(doc), "application/json");
   }
 
   const ModelRecord* Find(const std::string& uid) const {
@@ -124,7 +125,7 @@ struct ModelServer::Impl {
                                       {"size", size},
                                       {"sha256", Sha(*r)},
                                       {"filename", fs::path(r->file_name).filename().string()}}}};
-    res.set_content(doc.dump(), "application/json");
+    res.set_content(JsonText(doc), "application/json");
   }
 
   void File(const httplib::Request& req, httplib::Response& res) {

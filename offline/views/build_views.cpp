@@ -12,12 +12,12 @@
 #include <sstream>
 
 #include "common/error.h"
-#include "common/stop_signals.h"
 #include "common/files.h"
 #include "common/hash.h"
 #include "common/json_file.h"
 #include "common/log.h"
 #include "common/progress.h"
+#include "common/stop_signals.h"
 #include "common/threading.h"
 #include "common/version.h"
 #include "formats/mesh_io.h"
@@ -369,14 +369,14 @@ ViewPack AssemblePack(const Plan& plan, const nlohmann::json& plan_json, const B
                       const std::map<std::size_t, UnitData>& have, BuildViewsSummary* summary) {
   ViewPack pack;
   pack.tool_version = kVersion;
-  pack.pose_range_json = plan.range.ToJson().dump();
+  pack.pose_range_json = JsonText(plan.range.ToJson());
   nlohmann::json options = plan_json.at("build_options");
   // Not the command line: --threads and the like must not change the pack's bytes.
   options["manifest"] = plan_json.at("manifest");
   options["manifest_sha256"] = plan_json.at("manifest_sha256");
   options["pose_range_sha256"] = plan_json.at("pose_range_sha256");
   options["inputs_id"] = plan.inputs_id;
-  pack.build_options_json = options.dump();
+  pack.build_options_json = JsonText(options);
   std::size_t next_unit = 0;
   for (const PlanModel& m : plan.models) {
     const auto levels = SampleViews(plan.range, m.radius, SamplingFor(o, m.finest_level));
@@ -528,7 +528,7 @@ BuildViewsSummary BuildViews(const BuildViewsOptions& options, const std::string
     }
   }
   const nlohmann::json plan_json = PlanToJson(plan, options, command_line);
-  WriteFileAtomic(plan_path, plan_json.dump(1) + "\n");
+  WriteFileAtomic(plan_path, JsonText(plan_json, 1) + "\n");
 
   Progress progress("build-views", total_views);
   std::size_t model_slot = 0;

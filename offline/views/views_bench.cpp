@@ -17,6 +17,7 @@
 
 #include "common/error.h"
 #include "common/files.h"
+#include "common/json_file.h"
 #include "common/random.h"
 #include "common/threading.h"
 #include "formats/mesh_io.h"
@@ -145,7 +146,7 @@ int main(int argc, char** argv) {
                                        {"format_version", 1},
                                        {"label", "pot"},
                                        {"models", {{{"uid", name}, {"name", name}, {"file", "models/" + name + ".ply"}, {"units", "m"}, {"up_axis", "+z"}}}}};
-      WriteFileAtomic(dir / (name + ".json"), manifest.dump());
+      WriteFileAtomic(dir / (name + ".json"), JsonText(manifest));
       BuildViewsOptions o;
       o.models = dir / (name + ".json");
       o.pose_range = dir / "range.json";

@@ -174,6 +174,11 @@ TEST(MatchOnline, BadInputGivesClearMessages) {
                   "image_width: 640\nimage_height: 480\ncamera_name: head\ncamera_matrix: {rows: 3, cols: 3, data: [525, 0, 319.5, 0, 525, 239.5, 0, 0, 1]}\n"
                   "distortion_model: plumb_bob\ndistortion_coefficients: {rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}\n");
   expect(d.Args(pack, (d.dir / "ros_ok.yaml").string(), image), 0, "\"label\"");
+  // A frame whose file name is not UTF-8 (Latin-1 "caf\xe9.png"): matched, its name written with
+  // U+FFFD for the byte (JSON holds UTF-8 only; the run used to end there with an internal error).
+  fs::create_directories(d.dir / "latin");
+  fs::copy_file(image, d.dir / "latin" / "caf\xe9.png", fs::copy_options::overwrite_existing);
+  expect(d.Args(pack, calib, (d.dir / "latin").string()), 0, "caf\xef\xbf\xbd.png");
   // Frames that cannot be read, or are of another size.
   WriteFileAtomic(d.dir / "frames/000000.png", "not a png");
   expect(d.Args(pack, calib, (d.dir / "frames").string()), 3, "000000.png");
