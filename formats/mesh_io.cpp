@@ -6,6 +6,7 @@
 #include <assimp/scene.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -227,10 +228,12 @@ bool Decode(const std::string& in, Imported* m, std::string* error) {
 }
 
 // ImportWithAssimp in a child process. A damaged file can make assimp abort (an assertion in its
-// triangulation: OFF files with a few bytes overwritten), loop for ever (COLLADA) or read out of
-// bounds: the child's death, or its silence past `timeout_s`, becomes an InputError naming the
-// file, and this process (a build of many models, a night's job) goes on. The child only runs
-// assimp and writes to the pipe: no threads, locks or output of this process are used there.
+// triangulation: OFF files with a few bytes overwritten), allocate until memory runs out (COLLADA:
+// two minutes to bad_alloc) or read out of bounds: the child's death, or its silence past
+// `timeout_s`, becomes an InputError naming the file, and this process (a build of many models, a
+// night's job) goes on. The child only runs assimp and writes to the pipe: no threads, locks or
+// output of this process are used there. It ignores SIGINT and SIGTERM (this process stops at
+// its own pace: a Ctrl-C must not read as a damaged file) and dies with this process.
 Imported ImportIsolated(const std::string& name, const std::string& fmt, const MeshLoadOptions& options, double timeout_s) {
   int fds[2];
   if (pipe(fds) != 0) throw InputError(name + ": cannot start the mesh reader (pipe: " + std::strerror(errno) + ")");
@@ -242,6 +245,9 @@ Imported ImportIsolated(const std::string& name, const std::string& fmt, const M
   }
   if (pid == 0) {  // the child
     close(fds[0]);
+    signal(SIGINT, SIG_IGN);
+    signal(SIGTERM, SIG_IGN);
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
     std::string bytes;
     try {
       bytes = Encode(ImportWithAssimp(name, fmt, options));
