@@ -128,10 +128,18 @@ echo "run 1: 4 tasks + merge: the same bytes as one process"
 # Run 2: cancel one task while it runs (Slurm sends SIGTERM), then resubmit the same array.
 out=$(bash "$here/submit_build_views.sh" -n 4 -c 1 -t 00:10:00 -- "${args[@]}" --out "$data/again.h5")
 array=$(echo "$out" | sed -n 's/^array job: //p'); merge=$(echo "$out" | sed -n 's/^merge job: //p')
-# Wait until task 1 has finished some units, then cancel it.
+# Wait until task 1 has finished some units and its protofind catches SIGTERM, then cancel it.
+# (Before protofind has set up its handler, a cancel kills it silently: RUNNING in squeue and
+# units in the shared folder, which the other tasks fill too, do not say that it has.)
 parts=$data/again.h5.parts
+catches_term() {  # pid: whether the process has a SIGTERM handler (bit 14 of SigCgt)
+  local mask
+  mask=$(awk '/^SigCgt/ {print $2}' "/proc/$1/status" 2>/dev/null) || return 1
+  [[ -n $mask ]] && (( (16#$mask >> 14) & 1 ))
+}
 for _ in $(seq 400); do
-  [[ $(squeue -h -j "${array}_1" -o %T 2>/dev/null) == RUNNING && $(ls "$parts/units" 2>/dev/null | wc -l) -ge 4 ]] && break
+  pid=$(pgrep -f -- "build-views --shard 1/4 .*again.h5" | head -1 || true)
+  [[ -n $pid ]] && catches_term "$pid" && [[ $(ls "$parts/units" 2>/dev/null | wc -l) -ge 4 ]] && break
   sleep 0.05
 done
 scancel "${array}_1"
