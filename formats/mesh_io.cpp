@@ -7,12 +7,14 @@
 #include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -123,7 +125,9 @@ Imported ImportWithAssimp(const std::string& name, const std::string& fmt, const
   const aiScene* scene =
       importer.ReadFile(name, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices | aiProcess_SortByPType);
   if (scene == nullptr) {
-    throw InputError(name + ": cannot be read as a mesh (" + importer.GetErrorString() + ")");
+    const std::string why = importer.GetErrorString();
+    throw InputError(name + ": cannot be read as a mesh (" + why + ")" +
+                     (why.find("bad_alloc") != std::string::npos ? ": it needs far more memory than a file of its size should, a damaged count?" : ""));
   }
   out.input_meshes = scene->mNumMeshes;
   std::size_t triangles = 0;
@@ -233,8 +237,13 @@ bool Decode(const std::string& in, Imported* m, std::string* error) {
 // `timeout_s`, becomes an InputError naming the file, and this process (a build of many models, a
 // night's job) goes on. The child only runs assimp and writes to the pipe: no threads, locks or
 // output of this process are used there. It ignores SIGINT and SIGTERM (this process stops at
-// its own pace: a Ctrl-C must not read as a damaged file) and dies with this process.
-Imported ImportIsolated(const std::string& name, const std::string& fmt, const MeshLoadOptions& options, double timeout_s) {
+// its own pace: a Ctrl-C must not read as a damaged file), dies with this process, and may map
+// 2 GiB and 32 bytes per byte of file beyond what it inherits (the COLLADA copy that allocated
+// for two minutes now meets bad_alloc at once, the machine's memory untouched).
+Imported ImportIsolated(const std::string& name, const std::string& fmt, const MeshLoadOptions& options, std::uint64_t file_bytes) {
+  // Two minutes and a second per 100 kB: a file at the size limit may take its time; one that
+  // sends assimp astray is given up on.
+  const double timeout_s = 120.0 + double(file_bytes) / 1e5;
   int fds[2];
   if (pipe(fds) != 0) throw InputError(name + ": cannot start the mesh reader (pipe: " + std::strerror(errno) + ")");
   const pid_t pid = fork();
@@ -248,6 +257,17 @@ Imported ImportIsolated(const std::string& name, const std::string& fmt, const M
     signal(SIGINT, SIG_IGN);
     signal(SIGTERM, SIG_IGN);
     prctl(PR_SET_PDEATHSIG, SIGKILL);
+    // Memory: what this process had mapped, and 2 GiB and 32 bytes per byte of file more.
+    long pages = 0;
+    if (FILE* statm = std::fopen("/proc/self/statm", "r")) {
+      if (std::fscanf(statm, "%ld", &pages) != 1) pages = 0;
+      std::fclose(statm);
+    }
+    if (pages > 0) {
+      const rlim_t limit = rlim_t(pages) * rlim_t(sysconf(_SC_PAGESIZE)) + (rlim_t(2) << 30) + 32 * rlim_t(file_bytes);
+      const rlimit r{limit, limit};
+      setrlimit(RLIMIT_AS, &r);
+    }
     std::string bytes;
     try {
       bytes = Encode(ImportWithAssimp(name, fmt, options));
@@ -336,9 +356,7 @@ LoadedMesh LoadMesh(const fs::path& path, const MeshLoadOptions& options) {
                        std::to_string(options.max_triangles) + " (max_triangles)");
     }
   } else {
-    // Two minutes and a second per 100 kB: a file at the size limit may take its time; a COLLADA
-    // file that sends assimp into a loop is given up on.
-    Imported imported = ImportIsolated(name, fmt, options, 120.0 + double(bytes) / 1e5);
+    Imported imported = ImportIsolated(name, fmt, options, bytes);
     mesh = std::move(imported.mesh);
     report.input_meshes = imported.input_meshes;
     file_units = imported.file_units;
