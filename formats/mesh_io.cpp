@@ -253,7 +253,12 @@ Imported ImportIsolated(const std::string& name, const std::string& fmt, const M
     throw InputError(name + ": cannot start the mesh reader (fork: " + std::strerror(errno) + ")");
   }
   if (pid == 0) {  // the child
+    // Only its own pipe stays open: another thread's reader, started while this one forked, must
+    // see its own pipe's end when its child ends, not when this one does.
     close(fds[0]);
+    const unsigned keep = unsigned(fds[1]);
+    if (keep > 3) close_range(3, keep - 1, 0);
+    close_range(keep + 1, ~0u, 0);
     signal(SIGINT, SIG_IGN);
     signal(SIGTERM, SIG_IGN);
     prctl(PR_SET_PDEATHSIG, SIGKILL);

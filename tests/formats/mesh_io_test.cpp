@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <fstream>
 #include <limits>
+#include <thread>
 
 #include "common/error.h"
 #include "common/files.h"
@@ -146,6 +147,40 @@ TEST(MeshIo, BadFilesGiveClearErrors) {
   ExpectInputError(dir / "nul.off", {}, "the mesh reader (assimp) failed on it");
   WriteFileAtomic(dir / "good.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 3\n3 0 2 3\n3 1 2 3\n");
   EXPECT_EQ(LoadMesh(dir / "good.off").mesh.faces.size(), 4u);
+}
+
+TEST(MeshIo, LoadsFromManyThreadsAtOnce) {
+  // Each load through assimp forks its own reader: loads from eight threads at once, damaged
+  // files among them, each give what one load alone gives (a reader holds no other's pipe open).
+  testing::TempDir dir;
+  const Mesh mesh = Asymmetric();
+  for (const char* ext : {".obj", ".stl", ".off", ".glb"}) WriteMesh(dir / (std::string("m") + ext), mesh);
+  using namespace std::string_literals;
+  WriteFileAtomic(dir / "bad.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 3\n3 0 2\0 3\n3 1 2 3\n"s);
+  const std::vector<std::string> names = {"m.obj", "bad.off", "m.stl", "m.off", "m.glb", "bad.off", "m.obj", "m.glb"};
+  std::vector<std::size_t> faces(names.size());
+  std::vector<std::string> errors(names.size());
+  std::vector<std::thread> threads;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    threads.emplace_back([&, i] {
+      for (int round = 0; round < 3; ++round) {
+        try {
+          faces[i] = LoadMesh(dir / names[i]).mesh.faces.size();
+        } catch (const Error& e) {
+          errors[i] = e.what();
+        }
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (names[i] == "bad.off") {
+      EXPECT_NE(errors[i].find("the mesh reader (assimp) failed on it"), std::string::npos) << errors[i];
+    } else {
+      EXPECT_EQ(errors[i], "") << names[i];
+      EXPECT_EQ(faces[i], mesh.faces.size()) << names[i];
+    }
+  }
 }
 
 TEST(MeshIo, PlyEncodingsAndPolygonsReadTheSame) {
