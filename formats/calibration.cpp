@@ -15,6 +15,18 @@ namespace protofind {
 
 cv::Mat CameraMatrix(const CameraIntrinsics& c) { return (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1); }
 
+cv::FileStorage OpenFileStorage(const fs::path& path, const std::string& kind) {
+  const std::string where = path.string();
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(where, cv::FileStorage::READ)) throw InputError(where + ": cannot be read as an " + kind);
+  } catch (const cv::Exception& e) {
+    throw InputError(where + ": not a valid OpenCV FileStorage file (" + e.msg + ")");
+  }
+  if (!fs.root().isMap()) throw InputError(where + ": holds no named fields (not an " + kind + ")");
+  return fs;
+}
+
 bool CameraCalibration::has_distortion() const {
   for (double d : distortion) {
     if (d != 0) return true;
@@ -55,15 +67,26 @@ void CheckDistortion(const CameraCalibration& c, const std::string& where) {
   }
 }
 
+// The camera's numbers and distortion coefficients checked: InputError naming `where`.
+void CheckCalibration(const CameraCalibration& c, const std::string& where) {
+  c.camera.Check(where);
+  for (double d : c.distortion) {
+    if (!std::isfinite(d)) throw InputError(where + ": distortion coefficients must be finite");
+  }
+  CheckDistortion(c, where);
+}
+
+// The focal lengths and principal point of a 3x3 camera matrix (CV_64F) into `c`.
+void SetFromCameraMatrix(const cv::Mat& k, CameraIntrinsics* c) {
+  c->fx = k.at<double>(0, 0);
+  c->fy = k.at<double>(1, 1);
+  c->cx = k.at<double>(0, 2);
+  c->cy = k.at<double>(1, 2);
+}
+
 CameraCalibration FromOpenCv(const fs::path& path, std::optional<std::pair<int, int>> fallback) {
   const std::string where = path.string();
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(path.string(), cv::FileStorage::READ)) throw InputError(where + ": cannot be read as an OpenCV calibration file");
-  } catch (const cv::Exception& e) {
-    throw InputError(where + ": not a valid OpenCV FileStorage file (" + e.msg + ")");
-  }
-  if (!fs.root().isMap()) throw InputError(where + ": holds no named fields (not an OpenCV calibration file)");
+  const cv::FileStorage fs = OpenFileStorage(path, "OpenCV calibration file");
   cv::Mat k;
   std::string used;
   for (const char* name : {"camera_matrix", "K", "M1", "cameraMatrix"}) {
@@ -76,10 +99,7 @@ CameraCalibration FromOpenCv(const fs::path& path, std::optional<std::pair<int, 
   if (k.empty()) throw InputError(where + ": no camera matrix (camera_matrix, K or M1)");
   if (k.rows != 3 || k.cols != 3) throw InputError(where + ": " + used + " is " + std::to_string(k.rows) + "x" + std::to_string(k.cols) + ", not 3x3");
   CameraCalibration c;
-  c.camera.fx = k.at<double>(0, 0);
-  c.camera.fy = k.at<double>(1, 1);
-  c.camera.cx = k.at<double>(0, 2);
-  c.camera.cy = k.at<double>(1, 2);
+  SetFromCameraMatrix(k, &c.camera);
   for (const char* name : {"distortion_coefficients", "D", "D1", "distCoeffs"}) {
     if (!fs[name].empty()) {
       const cv::Mat d = ReadMatrix(fs, name, where);
@@ -177,11 +197,7 @@ CameraCalibration ReadCameraCalibration(const fs::path& path, std::optional<std:
     if (!doc.IsMap() || !doc["camera_matrix"]) throw InputError(where + ": no camera_matrix (neither an OpenCV nor a ROS camera_info file)");
     c = FromRos(path, doc);
   }
-  c.camera.Check(where);
-  for (double d : c.distortion) {
-    if (!std::isfinite(d)) throw InputError(where + ": distortion coefficients must be finite");
-  }
-  CheckDistortion(c, where);
+  CheckCalibration(c, where);
   return c;
 }
 
@@ -253,31 +269,18 @@ StereoCalibration ReadStereoCalibration(const fs::path& intrinsics, const fs::pa
   s.left = ReadCameraCalibration(intrinsics, size);
   // The right camera: M2 / D2 of the same file.
   {
-    cv::FileStorage fs(intrinsics.string(), cv::FileStorage::READ);  // read as the left camera just now
+    const cv::FileStorage fs = OpenFileStorage(intrinsics, "OpenCV calibration file");
     const cv::Mat m2 = ReadMatrix(fs, "M2", intrinsics.string()), d2 = ReadMatrix(fs, "D2", intrinsics.string());
     if (m2.empty()) throw InputError(intrinsics.string() + ": M2 (the right camera matrix) is missing");
     if (m2.rows != 3 || m2.cols != 3) throw InputError(intrinsics.string() + ": M2 is " + std::to_string(m2.rows) + "x" + std::to_string(m2.cols) + ", not 3x3");
     s.right = s.left;
-    s.right.camera.fx = m2.at<double>(0, 0);
-    s.right.camera.fy = m2.at<double>(1, 1);
-    s.right.camera.cx = m2.at<double>(0, 2);
-    s.right.camera.cy = m2.at<double>(1, 2);
+    SetFromCameraMatrix(m2, &s.right.camera);
     s.right.distortion.clear();
     for (int i = 0; i < int(d2.total()); ++i) s.right.distortion.push_back(d2.at<double>(i));
-    s.right.camera.Check(intrinsics.string() + " (M2)");
-    for (double d : s.right.distortion) {
-      if (!std::isfinite(d)) throw InputError(intrinsics.string() + ": D2's coefficients must be finite");
-    }
-    CheckDistortion(s.right, intrinsics.string() + " (D2)");
+    CheckCalibration(s.right, intrinsics.string() + " (M2, D2)");
   }
   const std::string where = extrinsics.string();
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(extrinsics.string(), cv::FileStorage::READ)) throw InputError(where + ": cannot be read as an OpenCV extrinsics file");
-  } catch (const cv::Exception& e) {
-    throw InputError(where + ": not a valid OpenCV FileStorage file (" + e.msg + ")");
-  }
-  if (!fs.root().isMap()) throw InputError(where + ": holds no named fields (not an OpenCV extrinsics file)");
+  const cv::FileStorage fs = OpenFileStorage(extrinsics, "OpenCV extrinsics file");
   auto read = [&](const char* name, int rows, int cols) {
     const cv::Mat m = ReadMatrix(fs, name, where);
     if (m.empty()) throw InputError(where + ": field '" + std::string(name) + "' is missing");

@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 #include <filesystem>
 #include <optional>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -32,6 +33,11 @@ struct CameraCalibration {
   bool fisheye = false;
   bool has_distortion() const;
 };
+
+// `path` opened as an OpenCV FileStorage for reading, its root a map of named fields; `kind` (an
+// "OpenCV calibration file", an "OpenCV image list") names what it should be in the InputError
+// for a file that is not one.
+cv::FileStorage OpenFileStorage(const std::filesystem::path& path, const std::string& kind);
 
 CameraCalibration ReadCameraCalibration(const std::filesystem::path& path,
                                         std::optional<std::pair<int, int>> fallback_size = std::nullopt);

@@ -60,6 +60,10 @@ struct ViewPack {
   bool metadata_checksums = true;
 };
 
+// What pack-info, verify and match-online say of a pack whose metadata has no checksums.
+inline constexpr const char* kNoMetadataChecksums =
+    "written before view packs had metadata checksums (damage to its HDF5 metadata can go unnoticed); rebuild it to have them";
+
 // Writes through a temporary name; the bytes depend only on the pack (no timestamps).
 // OutputError naming the path on failure; InternalError when the pack is inconsistent.
 void WriteViewPack(const std::filesystem::path& path, const ViewPack& pack);

@@ -13,6 +13,7 @@
 #include "common/json_file.h"
 #include "common/log.h"
 #include "common/version.h"
+#include "formats/calibration.h"
 #include "online/io/frame_source.h"
 #include "online/stereo/stereo_calibrate.h"
 
@@ -31,13 +32,7 @@ struct Options {
 // The image list of OpenCV's stereo_calib (an <imagelist> of left, right, left, right, ...),
 // names relative to the list's folder.
 void ReadImageList(const fs::path& list, std::vector<fs::path>* left, std::vector<fs::path>* right) {
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(list.string(), cv::FileStorage::READ)) throw InputError(list.string() + ": cannot be read as an OpenCV image list");
-  } catch (const cv::Exception& e) {
-    throw InputError(list.string() + ": not an OpenCV FileStorage file (" + e.msg + ")");
-  }
-  if (!fs.root().isMap()) throw InputError(list.string() + ": holds no named fields (not an OpenCV image list)");
+  const cv::FileStorage fs = OpenFileStorage(list, "OpenCV image list");
   const cv::FileNode n = fs["imagelist"];
   if (n.type() != cv::FileNode::SEQ) throw InputError(list.string() + ": no 'imagelist' sequence");
   std::vector<fs::path> all;

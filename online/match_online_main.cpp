@@ -321,7 +321,7 @@ int Run(const Options& o) {
   for (const auto& p : o.packs) {
     const ViewPack pack = ReadViewPack(p);
     if (!pack.metadata_checksums) {
-      PF_LOG_WARN("{}: written before view packs had metadata checksums (damage to its HDF5 metadata can go unnoticed); rebuild it to have them", p.string());
+      PF_LOG_WARN("{}: {}", p.string(), kNoMetadataChecksums);
     }
     packs.push_back(std::make_unique<SearchModels>(pack, p.string()));
     pack_names.push_back(p.string());

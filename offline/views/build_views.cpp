@@ -642,7 +642,7 @@ std::string DescribeViewPack(const fs::path& path) {
      << "\npose range: longitude [" << range.longitude_min_rad * kDeg << ", " << range.longitude_max_rad * kDeg << "] deg, latitude ["
      << range.latitude_min_rad * kDeg << ", " << range.latitude_max_rad * kDeg << "] deg, roll [" << range.roll_min_rad * kDeg << ", "
      << range.roll_max_rad * kDeg << "] deg, distance [" << range.distance_min_m << ", " << range.distance_max_m << "] m\n"
-     << "checksums: data" << (pack.metadata_checksums ? " and metadata" : " only (written before metadata checksums: rebuild it to have them)") << "\n";
+     << "checksums: data" << (pack.metadata_checksums ? std::string(" and metadata") : std::string(" only: ") + kNoMetadataChecksums) << "\n";
   std::size_t views = 0, features = 0;
   os << "models: " << pack.models.size() << "\n";
   for (const auto& m : pack.models) {
@@ -692,7 +692,7 @@ std::string VerifyViewPack(const fs::path& path) {
     }
   }
   report << where << ": sound: " << pack.models.size() << " models; formats, shapes, checksums, poses, parents and features checked";
-  if (!pack.metadata_checksums) report << " (its HDF5 metadata has no checksums: damage there can go unnoticed; rebuild it to have them)";
+  if (!pack.metadata_checksums) report << "; " << kNoMetadataChecksums;
   report << "\n";
   return report.str();
 }
