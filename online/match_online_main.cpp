@@ -67,6 +67,7 @@ struct Options {
   bool refine = true;
   bool up_turns = true;
   double min_refined_score = 0.6;
+  float score_contrast = kDefaultScoreContrast;  // the refined score's contrast threshold (the search's: search.min_contrast)
   bool track = false;
   bool side_by_side = false;
   int frames_in_flight = 0;  // 0: FramesInFlight's choice
@@ -94,6 +95,7 @@ nlohmann::json RunRecord(const Options& o) {
                   {"bop", o.bop.string()},
                   {"overlay", o.overlay.string()},
                   {"min_refined_score", o.min_refined_score},
+                  {"score_contrast", o.score_contrast},
                   {"roll_min_deg", o.roll_min_deg},
                   {"roll_max_deg", o.roll_max_deg},
                   {"pose_range", o.pose_range.string()},
@@ -334,6 +336,7 @@ int Run(const Options& o) {
   GradientPyramidOptions gp;
   gp.levels = 1;
   gp.min_contrast = o.search.min_contrast;
+  gp.score_contrast = o.score_contrast;
   std::vector<int> first_model;
   std::map<int, std::string> model_labels;  // global model index -> query label
   std::vector<std::string> model_names;
@@ -448,7 +451,7 @@ int Run(const Options& o) {
     StereoFrame stereo_frame;
     if (stereo) {
       stereo_frame.left = pyramid[0];
-      stereo_frame.right = BuildGradientPyramid(right_frame, GradientPyramidOptions{1, o.search.min_contrast})[0];
+      stereo_frame.right = BuildGradientPyramid(right_frame, GradientPyramidOptions{1, o.search.min_contrast, o.score_contrast})[0];
       cv::cvtColor(frame, stereo_frame.left_grey, cv::COLOR_BGR2GRAY);
       cv::cvtColor(right_frame, stereo_frame.right_grey, cv::COLOR_BGR2GRAY);
     }
@@ -784,7 +787,7 @@ int main(int argc, char** argv) {
               app.add_option("--greediness", o->search.greediness, "0: thorough, 1: fast")->capture_default_str()->check(CLI::Range(0.0, 1.0));
               app.add_option("--num-matches", o->search.num_matches, "matches per model (0: all)")->capture_default_str();
               app.add_option("--max-overlap", o->search.max_overlap, "largest overlap of two matches")->capture_default_str()->check(CLI::Range(0.0, 1.0));
-              app.add_option("--min-contrast", o->search.min_contrast, "smallest image gradient that counts")->capture_default_str();
+              app.add_option("--min-contrast", o->search.min_contrast, "smallest image gradient the search and the refinement's edge search count")->capture_default_str();
               app.add_option("--levels", o->search.levels, "pyramid levels (0: the pack's)")->capture_default_str();
               app.add_option("--roll-min-deg", o->roll_min_deg, "narrow the in-plane rotation range (with --roll-max-deg)");
               app.add_option("--roll-max-deg", o->roll_max_deg, "narrow the in-plane rotation range");
@@ -810,6 +813,11 @@ int main(int argc, char** argv) {
               app.add_option("--min-refined-score", o->min_refined_score, "lowest score on the full image after refinement")
                   ->capture_default_str()
                   ->check(CLI::Range(0.0, 1.0));
+              app.add_option("--score-contrast", o->score_contrast,
+                             "smallest image gradient the refined score counts (the search and the refinement's edge search count from "
+                             "--min-contrast)")
+                  ->capture_default_str()
+                  ->check(CLI::NonNegativeNumber);
               app.add_flag("--up-turns,!--no-up-turns", o->up_turns,
                            "try each kept detection turned about the model's up axis (+-8 to 96 deg) and keep the best refined one: "
                            "the turn of a mug's handle (on by default; a few ms per detection)");

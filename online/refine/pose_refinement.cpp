@@ -20,9 +20,11 @@ class EdgeImage {
       : bins_(g.bins.ptr<uchar>(0)),
         magnitude_(g.magnitude.ptr<float>(0)),
         direction_(g.direction.ptr<float>(0)),
+        score_direction_(g.score_direction.empty() ? direction_ : g.score_direction.ptr<float>(0)),
         bins_row_(g.bins.step1()),
         magnitude_row_(g.magnitude.step1()),
         direction_row_(g.direction.step1()),
+        score_direction_row_(g.score_direction.empty() ? direction_row_ : g.score_direction.step1()),
         w_(g.magnitude.cols),
         h_(g.magnitude.rows) {}
   // Whether the pixel nearest (x, y), (*px, *py), is inside and has a direction.
@@ -52,11 +54,13 @@ class EdgeImage {
     const float* r1 = r0 + magnitude_row_;
     return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
   }
-  // |cos| between the gradient at the pixel nearest (x, y) and `normal`; 0 where there is none.
+  // |cos| between the gradient at the pixel nearest (x, y) and `normal`, the gradient as the
+  // score counts it (GradientLevel::score_direction, where the level has one); 0 where there is
+  // none.
   double Agreement(double x, double y, const Eigen::Vector2d& normal) const {
-    int px, py;
-    if (!Pixel(x, y, &px, &py)) return 0;
-    const float* d = Direction(px, py);
+    const int px = cvRound(x), py = cvRound(y);
+    if (unsigned(px) >= unsigned(w_) || unsigned(py) >= unsigned(h_)) return 0;
+    const float* d = score_direction_ + std::size_t(py) * score_direction_row_ + 2 * std::size_t(px);
     return std::abs(d[0] * normal.x() + d[1] * normal.y());
   }
 
@@ -65,7 +69,8 @@ class EdgeImage {
   const uchar* bins_;
   const float* magnitude_;
   const float* direction_;
-  std::size_t bins_row_, magnitude_row_, direction_row_;  // elements per row
+  const float* score_direction_;
+  std::size_t bins_row_, magnitude_row_, direction_row_, score_direction_row_;  // elements per row
   int w_, h_;
 };
 

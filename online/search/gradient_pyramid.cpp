@@ -14,6 +14,7 @@ namespace protofind {
 void GradientPyramidOptions::Check() const {
   if (levels < 1 || levels > 10) throw UsageError("levels: " + std::to_string(levels) + " is outside [1, 10]");
   if (!(min_contrast >= 0.f)) throw UsageError("min_contrast: must be >= 0");
+  if (!(score_contrast >= 0.f)) throw UsageError("score_contrast: must be >= 0");
 }
 
 int OrientationBin(double angle_rad) {
@@ -38,11 +39,16 @@ constexpr float kBinBorderTan[4] = {0.19891237f, 0.66817864f, 1.49660576f, 5.027
 
 // One row: from the channels' Sobel responses (planar, `C` of them) to magnitude, unit
 // direction and bin. Branch-free loops over plain arrays, so that they vectorise.
+// With `score_direction` (level 0), that as well: the unit gradient where its square reaches
+// `score_squared`.
 template <int C>
-__attribute__((target_clones("avx2", "default"))) void GradientRow(const short* const* gx, const short* const* gy, int cols, float min_squared, float* __restrict scratch, float* __restrict magnitude,
-                 float* __restrict direction, uchar* __restrict bins) {
+__attribute__((target_clones("avx2", "default"))) void GradientRow(const short* const* gx, const short* const* gy, int cols, float min_squared,
+                                                                   float score_squared, float* __restrict scratch, float* __restrict magnitude,
+                                                                   float* __restrict direction, float* __restrict score_direction, uchar* __restrict bins) {
   float* __restrict ux = scratch;
   float* __restrict uy = scratch + cols;
+  float* __restrict sx = scratch + 2 * cols;
+  float* __restrict sy = scratch + 3 * cols;
   const short* __restrict x0 = gx[0];
   const short* __restrict y0 = gy[0];
   const short* __restrict x1 = gx[C > 1 ? 1 : 0];
@@ -70,6 +76,9 @@ __attribute__((target_clones("avx2", "default"))) void GradientRow(const short* 
     const float inv = strong / std::max(len, 1.f);
     ux[x] = u * inv;
     uy[x] = v * inv;
+    const float score_inv = (w >= score_squared ? 1.f : 0.f) / std::max(len, 1.f);
+    sx[x] = u * score_inv;
+    sy[x] = v * score_inv;
     // The bin, polarity ignored, by comparisons instead of atan2 (the same bin as
     // OrientationBin of the angle, except exactly on a border): fold to y >= 0, count the
     // borders c_i the angle from the nearer x axis passes (k = sum c_i, c_i only when c_i-1),
@@ -81,9 +90,18 @@ __attribute__((target_clones("avx2", "default"))) void GradientRow(const short* 
     const int right = 1 + c0 + 2 * c1 + 4 * c2 + 8 * c3, left = 256 - 128 * c0 - 64 * c1 - 32 * c2 - 16 * c3 - 255 * (1 - c0);
     bins[x] = uchar((fu >= 0 ? right : left) * int(strong));
   }
+  if (score_direction == nullptr) {
+    for (int x = 0; x < cols; ++x) {
+      direction[2 * x] = ux[x];
+      direction[2 * x + 1] = uy[x];
+    }
+    return;
+  }
   for (int x = 0; x < cols; ++x) {
     direction[2 * x] = ux[x];
     direction[2 * x + 1] = uy[x];
+    score_direction[2 * x] = sx[x];
+    score_direction[2 * x + 1] = sy[x];
   }
 }
 
@@ -109,7 +127,8 @@ __attribute__((target_clones("avx2", "default"))) void SobelRow(const uchar* __r
   dy[cols - 1] = short(2 * d[cols - 2] + 2 * d[cols - 1]);
 }
 
-GradientLevel Gradients(const cv::Mat& image, float min_contrast) {
+// `score_contrast` < 0: no score_direction.
+GradientLevel Gradients(const cv::Mat& image, float min_contrast, float score_contrast) {
   GradientLevel level;
   // Per row: each channel's 16-bit Sobel, then per pixel the channel with the strongest
   // gradient; bands of rows in parallel, with no full-size Sobel images in between.
@@ -119,12 +138,15 @@ GradientLevel Gradients(const cv::Mat& image, float min_contrast) {
   level.magnitude.create(image.size(), CV_32F);
   level.bins.create(image.size(), CV_8U);
   level.direction.create(image.size(), CV_32FC2);
+  const bool own_score_direction = score_contrast >= 0 && score_contrast != min_contrast;  // else none, or `direction` itself
+  if (own_score_direction) level.score_direction.create(image.size(), CV_32FC2);
   // Magnitudes divided by 8 so that a step of h grey levels gives about h / 2 per pixel over
   // the 3-pixel Sobel support, independent of the kernel's weights.
   const float min_squared = std::max(1.f, 64.f * min_contrast * min_contrast);
+  const float score_squared = std::max(1.f, 64.f * score_contrast * score_contrast);
   tbb::parallel_for(tbb::blocked_range<int>(0, rows, 60), [&](const tbb::blocked_range<int>& band) {
     std::vector<short> sobel(std::size_t(cols) * std::size_t(2 * nc + 2));
-    std::vector<float> scratch(2 * static_cast<std::size_t>(cols));
+    std::vector<float> scratch(4 * static_cast<std::size_t>(cols));
     const short* gx[3];
     const short* gy[3];
     for (int y = band.begin(); y < band.end(); ++y) {
@@ -141,14 +163,16 @@ GradientLevel Gradients(const cv::Mat& image, float min_contrast) {
       }
       float* m = level.magnitude.ptr<float>(y);
       float* dir = level.direction.ptr<float>(y);
+      float* score_dir = level.score_direction.empty() ? nullptr : level.score_direction.ptr<float>(y);
       uchar* b = level.bins.ptr<uchar>(y);
       if (nc == 3) {
-        GradientRow<3>(gx, gy, cols, min_squared, scratch.data(), m, dir, b);
+        GradientRow<3>(gx, gy, cols, min_squared, score_squared, scratch.data(), m, dir, score_dir, b);
       } else {
-        GradientRow<1>(gx, gy, cols, min_squared, scratch.data(), m, dir, b);
+        GradientRow<1>(gx, gy, cols, min_squared, score_squared, scratch.data(), m, dir, score_dir, b);
       }
     }
   });
+  if (score_contrast >= 0 && !own_score_direction) level.score_direction = level.direction;
   return level;
 }
 
@@ -165,14 +189,14 @@ std::vector<GradientLevel> BuildGradientPyramid(const cv::Mat& image, const Grad
   std::vector<cv::Mat> images = {image};
   GradientLevel full;
   tbb::task_group finest;
-  finest.run([&] { full = Gradients(image, options.min_contrast); });
+  finest.run([&] { full = Gradients(image, options.min_contrast, options.score_contrast); });
   while (int(images.size()) < options.levels && images.back().cols / 2 >= 8 && images.back().rows / 2 >= 8) {
     cv::Mat next;
     cv::pyrDown(images.back(), next);
     images.push_back(next);
   }
   std::vector<GradientLevel> out(images.size());
-  tbb::parallel_for(std::size_t(1), images.size(), [&](std::size_t l) { out[l] = Gradients(images[l], options.min_contrast); });
+  tbb::parallel_for(std::size_t(1), images.size(), [&](std::size_t l) { out[l] = Gradients(images[l], options.min_contrast, -1); });
   finest.wait();
   out[0] = std::move(full);
   return out;

@@ -52,6 +52,36 @@ TEST(GradientPyramid, WeakGradientsHaveNoDirection) {
   EXPECT_EQ(cv::countNonZero(BuildGradientPyramid(cv::Mat(32, 32, CV_8U, cv::Scalar(77)))[0].bins), 0);
 }
 
+TEST(GradientPyramid, ScoreDirectionCountsWeakerSteps) {
+  // A step whose strongest pixels lie between the score's contrast (7) and the search's (10).
+  const double angle = 0.3;
+  const auto weak = BuildGradientPyramid(Step(angle, 100, 124), {2, 10.f, 7.f});
+  cv::Point at;
+  double peak = 0;
+  cv::minMaxLoc(weak[0].magnitude, nullptr, &peak, nullptr, &at);
+  ASSERT_GE(peak, 7.0);
+  ASSERT_LT(peak, 10.0);
+  EXPECT_EQ(cv::countNonZero(weak[0].bins), 0);
+  EXPECT_EQ(weak[0].direction.at<cv::Vec2f>(at), cv::Vec2f(0, 0));
+  const cv::Vec2f d = weak[0].score_direction.at<cv::Vec2f>(at);
+  EXPECT_NEAR(std::hypot(d[0], d[1]), 1.0, 1e-5);
+  EXPECT_LT(std::abs(std::remainder(std::atan2(double(d[1]), double(d[0])) - angle, M_PI)), 0.12);
+  EXPECT_TRUE(weak[1].score_direction.empty());  // level 0 only
+  // Where the step is strong enough for the search, both are the same unit gradient.
+  const auto strong = BuildGradientPyramid(Step(angle, 100, 160), {1, 10.f, 7.f});
+  for (int y = 0; y < 64; ++y) {
+    for (int x = 0; x < 64; ++x) {
+      if (strong[0].bins.at<uchar>(y, x)) {
+        EXPECT_EQ(strong[0].direction.at<cv::Vec2f>(y, x), strong[0].score_direction.at<cv::Vec2f>(y, x));
+      }
+    }
+  }
+  // The same contrast for both: one image.
+  const auto same = BuildGradientPyramid(Step(angle, 100, 124), {1, 10.f, 10.f});
+  EXPECT_EQ(same[0].score_direction.data, same[0].direction.data);
+  EXPECT_THROW(BuildGradientPyramid(Step(angle, 100, 124), {1, 10.f, -1.f}), Error);
+}
+
 TEST(GradientPyramid, LevelsHalveAndStopAtSmallSizes) {
   const auto levels = BuildGradientPyramid(cv::Mat(480, 640, CV_8UC3, cv::Scalar(1, 2, 3)), {4, 10.f});
   ASSERT_EQ(levels.size(), 4u);

@@ -50,8 +50,8 @@ TEST(Hypotheses, AModelScoringFarUnderTheBestOneThereDoesNotSupportIt) {
   const Hypothesis& best = r.hypotheses[std::size_t(r.chosen.at("mug"))];
   EXPECT_EQ(best.detections, (std::vector<int>{0, 1}));
   EXPECT_FALSE(r.model_supports.at(2));
-  // At 0.7 of the best's score it joins.
-  dets[2].score = 0.7 * 0.95 + 1e-9;
+  // At min_relative_score of the best's score it joins.
+  dets[2].score = BeliefOptions{}.min_relative_score * 0.95 + 1e-9;
   r = GroupHypotheses(dets, kModels, 525);
   EXPECT_EQ(r.hypotheses[std::size_t(r.chosen.at("mug"))].detections, (std::vector<int>{0, 1, 2}));
   EXPECT_TRUE(r.model_supports.at(2));

@@ -519,6 +519,27 @@ TEST(PoseRefinement, EdgeProjectionFourAtATimeIsTheOnePointArithmeticAndEigens) 
   EXPECT_GT(marked, 100);
 }
 
+TEST(PoseRefinement, ScoreCountsGradientsDownToTheScoreContrast) {
+  // A vertical step of 24 grey levels through x = 31.5 (its strongest pixels between 7 and 10),
+  // and edge points along it: the score counts them with the score's contrast at 7, not at 10.
+  cv::Mat img(64, 64, CV_8U);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) img.at<uchar>(y, x) = cv::saturate_cast<uchar>(100 + 24 * (0.5 + 0.5 * std::tanh((x - 31.5) / 1.2)));
+  CameraIntrinsics k;
+  k.fx = k.fy = 100;
+  k.cx = k.cy = 31.5;
+  k.width = k.height = 64;
+  std::vector<EdgePoint> points;
+  for (int i = -20; i <= 20; ++i) points.push_back({Eigen::Vector3d(0, 0.01 * i, 1), 0.0});
+  RefineOptions score_only;
+  score_only.iterations = 0;
+  const Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  const double counted = RefinePose(points, BuildGradientPyramid(img, {1, 10.f, 7.f})[0], k, pose, score_only).score;
+  const double not_counted = RefinePose(points, BuildGradientPyramid(img, {1, 10.f, 10.f})[0], k, pose, score_only).score;
+  EXPECT_GT(counted, 0.99);
+  EXPECT_EQ(not_counted, 0.0);
+}
+
 TEST(PoseRefinement, PullsPerturbedPosesOntoTheImageEdges) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
