@@ -40,15 +40,16 @@ constexpr float kBinBorderTan[4] = {0.19891237f, 0.66817864f, 1.49660576f, 5.027
 // One row: from the channels' Sobel responses (planar, `C` of them) to magnitude, unit
 // direction and bin. Branch-free loops over plain arrays, so that they vectorise.
 // With `score_direction` (level 0), that as well: the unit gradient where its square reaches
-// `score_squared`.
+// `score_squared`. The unit gradient is made once, where either threshold is reached, and each
+// image keeps it or zero (x 1 or x 0: the same floats as from its own threshold).
 template <int C>
 __attribute__((target_clones("avx2", "default"))) void GradientRow(const short* const* gx, const short* const* gy, int cols, float min_squared,
                                                                    float score_squared, float* __restrict scratch, float* __restrict magnitude,
                                                                    float* __restrict direction, float* __restrict score_direction, uchar* __restrict bins) {
   float* __restrict ux = scratch;
   float* __restrict uy = scratch + cols;
-  float* __restrict sx = scratch + 2 * cols;
-  float* __restrict sy = scratch + 3 * cols;
+  float* __restrict squared = scratch + 2 * cols;
+  const float lower_squared = score_direction == nullptr ? min_squared : std::min(min_squared, score_squared);
   const short* __restrict x0 = gx[0];
   const short* __restrict y0 = gy[0];
   const short* __restrict x1 = gx[C > 1 ? 1 : 0];
@@ -72,13 +73,10 @@ __attribute__((target_clones("avx2", "default"))) void GradientRow(const short* 
     const float u = float(bx), v = float(by), w = float(bq);
     const float len = std::sqrt(w);
     magnitude[x] = 0.125f * len;
-    const float strong = w >= min_squared ? 1.f : 0.f;
-    const float inv = strong / std::max(len, 1.f);
+    squared[x] = w;
+    const float inv = (w >= lower_squared ? 1.f : 0.f) / std::max(len, 1.f);
     ux[x] = u * inv;
     uy[x] = v * inv;
-    const float score_inv = (w >= score_squared ? 1.f : 0.f) / std::max(len, 1.f);
-    sx[x] = u * score_inv;
-    sy[x] = v * score_inv;
     // The bin, polarity ignored, by comparisons instead of atan2 (the same bin as
     // OrientationBin of the angle, except exactly on a border): fold to y >= 0, count the
     // borders c_i the angle from the nearer x axis passes (k = sum c_i, c_i only when c_i-1),
@@ -88,7 +86,7 @@ __attribute__((target_clones("avx2", "default"))) void GradientRow(const short* 
     const float fu = flip ? -u : u, fv = flip ? -v : v, au = std::abs(fu);
     const int c0 = fv > au * kBinBorderTan[0], c1 = fv > au * kBinBorderTan[1], c2 = fv > au * kBinBorderTan[2], c3 = fv > au * kBinBorderTan[3];
     const int right = 1 + c0 + 2 * c1 + 4 * c2 + 8 * c3, left = 256 - 128 * c0 - 64 * c1 - 32 * c2 - 16 * c3 - 255 * (1 - c0);
-    bins[x] = uchar((fu >= 0 ? right : left) * int(strong));
+    bins[x] = uchar((fu >= 0 ? right : left) * int(w >= min_squared));
   }
   if (score_direction == nullptr) {
     for (int x = 0; x < cols; ++x) {
@@ -98,10 +96,11 @@ __attribute__((target_clones("avx2", "default"))) void GradientRow(const short* 
     return;
   }
   for (int x = 0; x < cols; ++x) {
-    direction[2 * x] = ux[x];
-    direction[2 * x + 1] = uy[x];
-    score_direction[2 * x] = sx[x];
-    score_direction[2 * x + 1] = sy[x];
+    const float strong = squared[x] >= min_squared ? 1.f : 0.f, counted = squared[x] >= score_squared ? 1.f : 0.f;
+    direction[2 * x] = ux[x] * strong;
+    direction[2 * x + 1] = uy[x] * strong;
+    score_direction[2 * x] = ux[x] * counted;
+    score_direction[2 * x + 1] = uy[x] * counted;
   }
 }
 
@@ -146,7 +145,7 @@ GradientLevel Gradients(const cv::Mat& image, float min_contrast, float score_co
   const float score_squared = std::max(1.f, 64.f * score_contrast * score_contrast);
   tbb::parallel_for(tbb::blocked_range<int>(0, rows, 60), [&](const tbb::blocked_range<int>& band) {
     std::vector<short> sobel(std::size_t(cols) * std::size_t(2 * nc + 2));
-    std::vector<float> scratch(4 * static_cast<std::size_t>(cols));
+    std::vector<float> scratch(3 * static_cast<std::size_t>(cols));
     const short* gx[3];
     const short* gy[3];
     for (int y = band.begin(); y < band.end(); ++y) {
