@@ -5,7 +5,11 @@
 # match-online with its defaults and with --no-up-turns, judged by eval at MSPD <= 10 px, with the
 # false positives per 100 frames.
 #   scripts/recall_bench.sh [OUT_DIR] [FRAMES] [CLASS...]   (defaults: recall-bench-output 30 mug teapot pitcher)
-#   PROTOFIND_RECALL_SEED  the scenes' seed (default 7; the 90-frame sets of the issue notes: 11)
+#   PROTOFIND_RECALL_SEED  the scenes' seed (default 7; the 90-frame sets of the issue notes: 11;
+#                          the matcher's settings were tuned on those two: for figures it has not
+#                          seen, another seed, as session 19's 300-frame sets of seeds 23 and 31)
+#   PROTOFIND_RECALL_OCCLUSIONS  the occluder's largest shares, one set each (default "0 0.25")
+#   PROTOFIND_RECALL_DEFAULTS_ONLY=1  match-online with its defaults only (not also --no-up-turns)
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${PROTOFIND_BUILD_DIR:-$root/build}
@@ -24,12 +28,14 @@ for model in "${models[@]}"; do
   name=$(basename "$model" .json)
   dir="$out/$name"
   "$pf" --log-level warn build-views --models "$model" --pose-range "$out/range.yaml" --out "$dir/pack.h5" --max-views-per-level 20000 >/dev/null
-  for occlusion in 0 0.25; do
+  for occlusion in ${PROTOFIND_RECALL_OCCLUSIONS:-0 0.25}; do
     set_dir="$dir/occlusion_$occlusion"
     "$pf" --log-level warn render-scenes --models "$model" --pose-range "$out/range.yaml" --out "$set_dir" --frames "$frames" --seed "${PROTOFIND_RECALL_SEED:-7}" \
       --clutter 3 --occlusion "$occlusion" --scale-range 1 1 >/dev/null
     echo "== $name: $frames frames at 0.5-0.9 m, occluder hiding up to $occlusion of the target"
-    for flags in "" "--no-up-turns"; do
+    variants=("" "--no-up-turns")
+    [[ ${PROTOFIND_RECALL_DEFAULTS_ONLY:-0} == 1 ]] && variants=("")
+    for flags in "${variants[@]}"; do
       "$mo" --log-level warn --packs "$dir/pack.h5" --calib "$set_dir/calibration/camera.yml" --input "$set_dir/test/000001/rgb" \
         --obj-id 1 $flags > "$set_dir/det$flags.jsonl"
       echo "match-online ${flags:-(defaults)}:"
