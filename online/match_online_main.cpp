@@ -817,7 +817,7 @@ int main(int argc, char** argv) {
                              "smallest image gradient the refined score counts (the search and the refinement's edge search count from "
                              "--min-contrast)")
                   ->capture_default_str()
-                  ->check(CLI::NonNegativeNumber);
+                  ->check(CLI::Range(0.0, 255.0));
               app.add_flag("--up-turns,!--no-up-turns", o->up_turns,
                            "try each kept detection turned about the model's up axis (+-8 to 96 deg) and keep the best refined one: "
                            "the turn of a mug's handle (on by default; a few ms per detection)");

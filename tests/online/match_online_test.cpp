@@ -184,6 +184,7 @@ TEST(MatchOnline, BadInputGivesClearMessages) {
   expect(d.Args(pack, calib, (d.dir / "frames").string()), 3, "000000.png");
   expect(d.Args(pack, calib, (d.dir / "nothing_here").string()), 3, "nothing_here");
   expect(d.Args(pack, calib, image) + " --min-score 2", 2, "min-score");
+  expect(d.Args(pack, calib, image) + " --score-contrast -1", 2, "--score-contrast");
   expect(d.Args(pack, calib, image) + " --frames-in-flight -1", 2, "--frames-in-flight");
   expect(d.Args(pack, calib, image) + " --region 0 0 -5 5", 2, "--region");
   expect(d.Args(pack, calib, image) + " --pose-range " + (d.dir / "no_range.yaml").string(), 3, "no_range.yaml");
