@@ -39,16 +39,18 @@ constexpr float kBinBorderTan[4] = {0.19891237f, 0.66817864f, 1.49660576f, 5.027
 
 // One row: from the channels' Sobel responses (planar, `C` of them) to magnitude, unit
 // direction and bin. Branch-free loops over plain arrays, so that they vectorise.
-// With `score_direction` (level 0), that as well: the unit gradient where its square reaches
-// `score_squared`. The unit gradient is made once, where either threshold is reached, and each
-// image keeps it or zero (x 1 or x 0: the same floats as from its own threshold).
+// With `score_direction` (level 0), that as well: where the gradient's square reaches
+// `score_squared`, the unit gradient times min(1, its magnitude / `min_contrast`). The unit
+// gradient is made once, where either threshold is reached, and the search's direction keeps it
+// or zero (x 1 or x 0: the same floats as from its own threshold).
 template <int C>
-__attribute__((target_clones("avx2", "default"))) void GradientRow(const short* const* gx, const short* const* gy, int cols, float min_squared,
+__attribute__((target_clones("avx2", "default"))) void GradientRow(const short* const* gx, const short* const* gy, int cols, float min_contrast, float min_squared,
                                                                    float score_squared, float* __restrict scratch, float* __restrict magnitude,
                                                                    float* __restrict direction, float* __restrict score_direction, uchar* __restrict bins) {
   float* __restrict ux = scratch;
   float* __restrict uy = scratch + cols;
   float* __restrict squared = scratch + 2 * cols;
+  const float per_magnitude = 1.f / std::max(min_contrast, 1e-6f);
   const float lower_squared = score_direction == nullptr ? min_squared : std::min(min_squared, score_squared);
   const short* __restrict x0 = gx[0];
   const short* __restrict y0 = gy[0];
@@ -96,11 +98,12 @@ __attribute__((target_clones("avx2", "default"))) void GradientRow(const short* 
     return;
   }
   for (int x = 0; x < cols; ++x) {
-    const float strong = squared[x] >= min_squared ? 1.f : 0.f, counted = squared[x] >= score_squared ? 1.f : 0.f;
+    const float strong = squared[x] >= min_squared ? 1.f : 0.f;
     direction[2 * x] = ux[x] * strong;
     direction[2 * x + 1] = uy[x] * strong;
-    score_direction[2 * x] = ux[x] * counted;
-    score_direction[2 * x + 1] = uy[x] * counted;
+    const float weight = squared[x] >= score_squared ? std::min(1.f, magnitude[x] * per_magnitude) : 0.f;
+    score_direction[2 * x] = ux[x] * weight;
+    score_direction[2 * x + 1] = uy[x] * weight;
   }
 }
 
@@ -137,7 +140,7 @@ GradientLevel Gradients(const cv::Mat& image, float min_contrast, float score_co
   level.magnitude.create(image.size(), CV_32F);
   level.bins.create(image.size(), CV_8U);
   level.direction.create(image.size(), CV_32FC2);
-  const bool own_score_direction = score_contrast >= 0 && score_contrast != min_contrast;  // else none, or `direction` itself
+  const bool own_score_direction = score_contrast >= 0 && score_contrast < min_contrast;  // else none, or `direction` itself
   if (own_score_direction) level.score_direction.create(image.size(), CV_32FC2);
   // Magnitudes divided by 8 so that a step of h grey levels gives about h / 2 per pixel over
   // the 3-pixel Sobel support, independent of the kernel's weights.
@@ -165,9 +168,9 @@ GradientLevel Gradients(const cv::Mat& image, float min_contrast, float score_co
       float* score_dir = level.score_direction.empty() ? nullptr : level.score_direction.ptr<float>(y);
       uchar* b = level.bins.ptr<uchar>(y);
       if (nc == 3) {
-        GradientRow<3>(gx, gy, cols, min_squared, score_squared, scratch.data(), m, dir, score_dir, b);
+        GradientRow<3>(gx, gy, cols, min_contrast, min_squared, score_squared, scratch.data(), m, dir, score_dir, b);
       } else {
-        GradientRow<1>(gx, gy, cols, min_squared, score_squared, scratch.data(), m, dir, score_dir, b);
+        GradientRow<1>(gx, gy, cols, min_contrast, min_squared, score_squared, scratch.data(), m, dir, score_dir, b);
       }
     }
   });

@@ -9,24 +9,30 @@
 namespace protofind {
 
 // The gradient magnitude (grey levels per pixel; a step of h grey levels gives about h / 2) that
-// the refined score counts down to, by default (match-online's --score-contrast). The search and
-// the refinement's edge search keep min_contrast (10): the score only decides which pose wins and
-// whether it is kept, and a partly hidden object's visible contour is often a weak step (the YCB
-// mug, light on a light table). Measured on scenes of seeds the matcher's other settings were not
-// tuned on (300 frames each of the recall bench's YCB mug, generated mug, teapot and pitcher up to
-// 25% hidden): seed 31 0.727 / 0.777 / 0.930 / 0.860 -> 0.833 / 0.830 / 0.937 / 0.897, false
-// positives per 100 frames summed over the four 40.4 -> 42.4; seed 23 0.713 / 0.817 / 0.950 /
-// 0.877 -> 0.827 / 0.817 / 0.953 / 0.923 (38.7 -> 41.7), unoccluded 0.990-1.000 either way (the
-// pitcher lost 2 frames of 300). On the recall bench's own sets (seeds 11 and 7, which the other
-// settings were tuned on) the 16 recalls summed 15.08 -> 15.18. The cost: level 0's second
-// direction image, 0.1 ms a frame. Every level at 7 (the search too) found as many but cost the
-// bench_match frames a quarter more time; 6 as many with more false positives; 8 fewer.
-inline constexpr float kDefaultScoreContrast = 7.f;
+// the refined score counts down to, by default (match-online's --score-contrast): from there up
+// to min_contrast a point's agreement counts in proportion to the magnitude under it (a half at
+// 5, in full from 10). The search and the refinement's edge search keep min_contrast (10): the
+// score only decides which pose wins and whether it is kept, and a partly hidden object's visible
+// contour is often a weak step (the YCB mug, light on a light table). Measured on scenes of seeds
+// the matcher's other settings were not tuned on (300 frames each of the recall bench's YCB mug,
+// generated mug, teapot and pitcher up to 25% hidden), recall at MSPD <= 10 px, false positives
+// per 100 frames summed over the four:
+//   seed 31: before 0.727 / 0.777 / 0.930 / 0.860 (40.4); counting from 7 in full 0.833 / 0.830 /
+//            0.937 / 0.897 (42.4); this 0.850 / 0.840 / 0.940 / 0.907 (40.4)
+//   seed 23: before 0.713 / 0.817 / 0.950 / 0.877 (38.7); from 7 in full 0.827 / 0.817 / 0.953 /
+//            0.923 (41.7); this 0.843 / 0.853 / 0.963 / 0.937 (37.3); unoccluded 0.990-1.000 in
+//            all three (false positives 0.6, 2.1, 1.7).
+// The old score with a lower --min-refined-score is no match: 0.55 / 0.5 on seed 31 summed 3.38 /
+// 3.40 with 51 / 56 false positives (this: 3.54 with 40). The search at 7 as well: as many frames
+// at a quarter more time on bench_match; the refinement's edge search at 7: as many at +0.8 ms;
+// counting from 6 in full: as many as from 7, more false positives; from 8: fewer. The cost:
+// level 0's second direction image, 0.07 ms a frame.
+inline constexpr float kDefaultScoreContrast = 5.f;
 
 struct GradientPyramidOptions {
   int levels = 4;             // pyramid levels, level 0 is the full image; [1, 10]
   float min_contrast = 10.f;  // gradient magnitude (grey levels per pixel) below which a pixel has no direction
-  float score_contrast = kDefaultScoreContrast;  // the same for level 0's score_direction
+  float score_contrast = kDefaultScoreContrast;  // level 0's score_direction counts from here (at or above min_contrast: as `direction`)
   void Check() const;         // UsageError naming the field
 };
 
@@ -34,8 +40,9 @@ struct GradientLevel {
   cv::Mat magnitude;  // CV_32F, grey levels per pixel
   cv::Mat bins;       // CV_8U, 1 << bin for bins of pi/8 centred on 0, pi/8, ...; 0 below min_contrast
   cv::Mat direction;  // CV_32FC2, the unit gradient (x, y); (0, 0) below min_contrast (its angle mod pi is the direction)
-  // Level 0 only: the unit gradient as `direction`, but (0, 0) only below score_contrast: what
-  // the refined score (RefinePose) reads. Empty on the other levels (and the score reads `direction`).
+  // Level 0 only: what the refined score (RefinePose) reads: the unit gradient as `direction` from
+  // min_contrast up, times magnitude / min_contrast between score_contrast and min_contrast, (0, 0)
+  // below. Empty on the other levels (and the score reads `direction`).
   cv::Mat score_direction;
 };
 

@@ -52,30 +52,44 @@ TEST(GradientPyramid, WeakGradientsHaveNoDirection) {
   EXPECT_EQ(cv::countNonZero(BuildGradientPyramid(cv::Mat(32, 32, CV_8U, cv::Scalar(77)))[0].bins), 0);
 }
 
-TEST(GradientPyramid, ScoreDirectionCountsWeakerSteps) {
-  // A step whose strongest pixels lie between the score's contrast (7) and the search's (10).
+TEST(GradientPyramid, ScoreDirectionCountsWeakerStepsInProportion) {
+  // A step whose strongest pixels lie between the score's contrast (5) and the search's (10).
   const double angle = 0.3;
-  const auto weak = BuildGradientPyramid(Step(angle, 100, 124), {2, 10.f, 7.f});
+  const auto weak = BuildGradientPyramid(Step(angle, 100, 124), {2, 10.f, 5.f});
   cv::Point at;
   double peak = 0;
   cv::minMaxLoc(weak[0].magnitude, nullptr, &peak, nullptr, &at);
-  ASSERT_GE(peak, 7.0);
+  ASSERT_GE(peak, 5.0);
   ASSERT_LT(peak, 10.0);
   EXPECT_EQ(cv::countNonZero(weak[0].bins), 0);
   EXPECT_EQ(weak[0].direction.at<cv::Vec2f>(at), cv::Vec2f(0, 0));
+  // The edge normal, as long as the magnitude over the search's contrast.
   const cv::Vec2f d = weak[0].score_direction.at<cv::Vec2f>(at);
-  EXPECT_NEAR(std::hypot(d[0], d[1]), 1.0, 1e-5);
+  EXPECT_NEAR(std::hypot(d[0], d[1]), peak / 10, 1e-4);
   EXPECT_LT(std::abs(std::remainder(std::atan2(double(d[1]), double(d[0])) - angle, M_PI)), 0.12);
-  EXPECT_TRUE(weak[1].score_direction.empty());  // level 0 only
-  // Where the step is strong enough for the search, both are the same unit gradient.
-  const auto strong = BuildGradientPyramid(Step(angle, 100, 160), {1, 10.f, 7.f});
+  // Under the score's contrast: nothing.
   for (int y = 0; y < 64; ++y) {
     for (int x = 0; x < 64; ++x) {
-      if (strong[0].bins.at<uchar>(y, x)) {
-        EXPECT_EQ(strong[0].direction.at<cv::Vec2f>(y, x), strong[0].score_direction.at<cv::Vec2f>(y, x));
+      if (weak[0].magnitude.at<float>(y, x) < 4.99f) {
+        EXPECT_EQ(weak[0].score_direction.at<cv::Vec2f>(y, x), cv::Vec2f(0, 0));
       }
     }
   }
+  EXPECT_TRUE(weak[1].score_direction.empty());  // level 0 only
+  // Where the step is strong enough for the search, both are the same unit gradient.
+  const auto strong = BuildGradientPyramid(Step(angle, 100, 160), {1, 10.f, 5.f});
+  int compared = 0;
+  for (int y = 0; y < 64; ++y) {
+    for (int x = 0; x < 64; ++x) {
+      if (strong[0].magnitude.at<float>(y, x) >= 10.01f) {
+        const cv::Vec2f a = strong[0].direction.at<cv::Vec2f>(y, x), b = strong[0].score_direction.at<cv::Vec2f>(y, x);
+        EXPECT_NEAR(a[0], b[0], 1e-6);
+        EXPECT_NEAR(a[1], b[1], 1e-6);
+        compared++;
+      }
+    }
+  }
+  EXPECT_GT(compared, 0);
   // The same contrast for both: one image.
   const auto same = BuildGradientPyramid(Step(angle, 100, 124), {1, 10.f, 10.f});
   EXPECT_EQ(same[0].score_direction.data, same[0].direction.data);

@@ -519,9 +519,10 @@ TEST(PoseRefinement, EdgeProjectionFourAtATimeIsTheOnePointArithmeticAndEigens) 
   EXPECT_GT(marked, 100);
 }
 
-TEST(PoseRefinement, ScoreCountsGradientsDownToTheScoreContrast) {
-  // A vertical step of 24 grey levels through x = 31.5 (its strongest pixels between 7 and 10),
-  // and edge points along it: the score counts them with the score's contrast at 7, not at 10.
+TEST(PoseRefinement, ScoreCountsWeakGradientsInProportionDownToTheScoreContrast) {
+  // A vertical step of 24 grey levels through x = 31.5 (its strongest pixels between 5 and 10),
+  // and edge points along it: the score counts them, in proportion to the magnitude over 10, with
+  // the score's contrast at 5, not at 10.
   cv::Mat img(64, 64, CV_8U);
   for (int y = 0; y < 64; ++y)
     for (int x = 0; x < 64; ++x) img.at<uchar>(y, x) = cv::saturate_cast<uchar>(100 + 24 * (0.5 + 0.5 * std::tanh((x - 31.5) / 1.2)));
@@ -534,9 +535,13 @@ TEST(PoseRefinement, ScoreCountsGradientsDownToTheScoreContrast) {
   RefineOptions score_only;
   score_only.iterations = 0;
   const Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  const double counted = RefinePose(points, BuildGradientPyramid(img, {1, 10.f, 7.f})[0], k, pose, score_only).score;
+  const GradientLevel level = BuildGradientPyramid(img, {1, 10.f, 5.f})[0];
+  const double magnitude = level.magnitude.at<float>(32, 32);  // the pixel the points fall on (x 31.5 rounds to 32)
+  ASSERT_GT(magnitude, 5.0);
+  ASSERT_LT(magnitude, 10.0);
+  const double counted = RefinePose(points, level, k, pose, score_only).score;
   const double not_counted = RefinePose(points, BuildGradientPyramid(img, {1, 10.f, 10.f})[0], k, pose, score_only).score;
-  EXPECT_GT(counted, 0.99);
+  EXPECT_NEAR(counted, magnitude / 10, 0.01);
   EXPECT_EQ(not_counted, 0.0);
 }
 
