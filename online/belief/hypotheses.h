@@ -41,10 +41,11 @@ struct BeliefOptions {
   double metric_depth_tolerance = 0.08;  // of the distance, between metric positions along it (stereo scales of models differ by that much)
   double max_distance_ratio = 1.35;   // between monocular distances (models differ in size by up to this)
   // A detection joins a hypothesis only at this share of its strongest member's score at least:
-  // models of the object score alike there (on the demo's mug every member 0.79 of the best or
+  // models of the object score alike there (on the demo's mug every member 0.80 of the best or
   // more), and one that explains it far worse is another shape fitting a part (a bowl at a
-  // pitcher: 0.71 against the pitcher models' 0.98, 0.725 of them). With the score counting
-  // gradients down to 10 (before kDefaultScoreContrast) those were 0.75 and 0.63, and this 0.7.
+  // pitcher: 0.725 of the pitcher models' 0.98 when the score counted from 7 in full). With the
+  // score counting gradients from 10 only (before kDefaultScoreContrast) those were 0.75 and 0.63,
+  // and this 0.7.
   double min_relative_score = 0.75;
 };
 
