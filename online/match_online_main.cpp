@@ -814,9 +814,8 @@ int main(int argc, char** argv) {
                   ->capture_default_str()
                   ->check(CLI::Range(0.0, 1.0));
               app.add_option("--score-contrast", o->score_contrast,
-                             "smallest image gradient the refined score counts, in proportion to its magnitude below --min-contrast (the search and the "
-                             "refinement's edge search count from "
-                             "--min-contrast)")
+                             "smallest image gradient the refined score counts, in proportion to its magnitude below --min-contrast "
+                             "(the search and the refinement's edge search count from --min-contrast)")
                   ->capture_default_str()
                   ->check(CLI::Range(0.0, 255.0));
               app.add_flag("--up-turns,!--no-up-turns", o->up_turns,
