@@ -257,26 +257,10 @@ cv::Rect2d PointsBox(const std::vector<Eigen::Vector2d>& points) {
   return cv::Rect2d(lo.x(), lo.y(), std::max(1.0, hi.x() - lo.x()), std::max(1.0, hi.y() - lo.y()));
 }
 
-// Per model, strongest first, those not overlapping a stronger one of the same model by more than
-// `max_overlap` (box IoU), at most `num_matches` (0: any number) per model.
-// (Their indices into `all`.)
+// Per model, the places ChooseDetections chooses among `all` (indices into it).
 std::vector<std::size_t> StrongestPerModelIndices(const std::vector<Found>& all, double max_overlap, int num_matches) {
-  std::vector<std::size_t> order(all.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return all[a].m.model != all[b].m.model ? all[a].m.model < all[b].m.model : all[a].rm.pose.score > all[b].rm.pose.score;
-  });
-  std::vector<std::size_t> out;
-  std::map<int, int> per_model;
-  for (std::size_t i : order) {
-    const Found& fd = all[i];
-    bool overlaps = false;
-    for (std::size_t k : out) overlaps = overlaps || (all[k].m.model == fd.m.model && BoxIoU(all[k].m.box, fd.m.box) > max_overlap);
-    if (overlaps || (num_matches > 0 && per_model[fd.m.model] >= num_matches)) continue;
-    per_model[fd.m.model]++;
-    out.push_back(i);
-  }
-  return out;
+  return ChooseDetections([&](std::size_t i) -> const Match& { return all[i].m; }, [&](std::size_t i) -> const RefinedPose& { return all[i].rm.pose; },
+                          all.size(), max_overlap, num_matches);
 }
 
 std::vector<Found> StrongestPerModel(std::vector<Found> all, double max_overlap, int num_matches) {
@@ -485,7 +469,7 @@ int Run(const Options& o) {
           fd.rm = std::move(refinements[i]);
         } else {
           fd.rm.pose.camera_from_object = m.camera_from_object;
-          fd.rm.pose.score = m.score;
+          fd.rm.pose.score = fd.rm.pose.place_score = m.score;
           fd.rm.view = m.view;
           fd.rm.points = MatchEdgePoints(*packs[pi], m);
         }
@@ -586,6 +570,7 @@ int Run(const Options& o) {
                              {"model", model.name},
                              {"label", model.label},
                              {"score", rp.score},
+                             {"place_score", rp.place_score},
                              {"search_score", m.score},
                              {"R", RowMajor(r)},
                              {"t_m", {t.x(), t.y(), t.z()}},

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 namespace protofind {
 
@@ -429,9 +430,10 @@ void RefineKeptMatchUnpolished(const SearchModels& models, int model, const Grad
 // narrowing to kPolishTukeyPx, all iterations (not stopped at the convergence test, whose jitter
 // of a few hundredths of a pixel is worth a few hundredths of a degree); the score as it was.
 void Polish(const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r) {
-  const double score = r->pose.score;
+  const double score = r->pose.score, place_score = r->pose.place_score;
   r->pose = RefinePose(r->points, level, k, r->pose.camera_from_object, PolishOptions());
   r->pose.score = score;
+  r->pose.place_score = place_score;
 }
 
 }  // namespace
@@ -439,6 +441,31 @@ void Polish(const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch*
 void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns) {
   RefineKeptMatchUnpolished(models, model, level, k, r, up_turns);
   Polish(level, k, r);
+}
+
+std::vector<std::size_t> ChooseDetections(const std::function<const Match&(std::size_t)>& match, const std::function<const RefinedPose&(std::size_t)>& pose,
+                                          std::size_t count, double max_overlap, int num_matches) {
+  std::vector<std::size_t> order(count);
+  for (std::size_t i = 0; i < count; ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return match(a).model != match(b).model ? match(a).model < match(b).model : pose(a).place_score > pose(b).place_score;
+  });
+  auto overlap = [&](std::size_t a, std::size_t b) { return match(a).model == match(b).model && BoxIoU(match(a).box, match(b).box) > max_overlap; };
+  std::vector<std::size_t> places, out;
+  std::map<int, int> per_model;
+  for (std::size_t i : order) {
+    bool taken = false;
+    for (std::size_t p : places) taken = taken || overlap(p, i);
+    if (taken || (num_matches > 0 && per_model[match(i).model] >= num_matches)) continue;
+    per_model[match(i).model]++;
+    places.push_back(i);
+    std::size_t best = i;  // the view at the place: the best score among those overlapping it (the first of equal ones)
+    for (std::size_t j = 0; j < count; ++j) {
+      if (overlap(i, j) && pose(j).score > pose(best).score && std::find(out.begin(), out.end(), j) == out.end()) best = j;
+    }
+    out.push_back(best);
+  }
+  return out;
 }
 
 std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap,
@@ -462,7 +489,7 @@ std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std
 }
 
 std::size_t RefineKeptRivals(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, std::vector<RefinedMatch>* rivals,
-                             bool up_turns) {
+                             bool up_turns, const std::vector<bool>& at_kept_place) {
   // Only the winner is polished (the scores compared are the ones before the polish).
   std::vector<RefinedMatch>& r = *rivals;
   if (r.empty()) return 0;
@@ -470,8 +497,11 @@ std::size_t RefineKeptRivals(const SearchModels& models, int model, const Gradie
   std::size_t best = 0;
   if (r.size() > 1 && r[0].pose.score < kSureScore) {
     tbb::parallel_for(std::size_t(1), r.size(), [&](std::size_t i) { RefineKeptMatchUnpolished(models, model, level, k, &r[i], up_turns); });
-    for (std::size_t i = 1; i < r.size(); ++i) {  // in order: the first of equal scores, whatever the thread count
-      if (r[i].pose.score > r[best].pose.score) best = i;
+    // In order: the first of equal scores, whatever the thread count. Two at the kept one's place
+    // compare by score, others by place score.
+    for (std::size_t i = 1; i < r.size(); ++i) {
+      const bool one_place = i < at_kept_place.size() && at_kept_place[i] && at_kept_place[best];
+      if (one_place ? r[i].pose.score > r[best].pose.score : r[i].pose.place_score > r[best].pose.place_score) best = i;
     }
   }
   Polish(level, k, &r[best]);
@@ -482,11 +512,15 @@ std::size_t RefineKeptWithRivals(const SearchModels& models, const std::vector<M
                                  std::size_t kept, double max_overlap, const GradientLevel& level, const CameraIntrinsics& k, bool up_turns, RefinedMatch* out,
                                  const std::vector<std::size_t>& also_kept) {
   std::vector<double> ranking_scores;
-  for (std::size_t i = 0; i < matches.size(); ++i) ranking_scores.push_back(ranked(i).pose.score);
+  for (std::size_t i = 0; i < matches.size(); ++i) ranking_scores.push_back(ranked(i).pose.place_score);
   const std::vector<std::size_t> rivals = KeptRivals(matches, ranking_scores, kept, max_overlap, also_kept);
   std::vector<RefinedMatch> rms;
-  for (std::size_t i : rivals) rms.push_back(ranked(i));
-  const std::size_t best = RefineKeptRivals(models, matches[kept].model, level, k, &rms, up_turns);
+  std::vector<bool> at_place;
+  for (std::size_t i : rivals) {
+    rms.push_back(ranked(i));
+    at_place.push_back(i == kept || BoxIoU(matches[i].box, matches[kept].box) > max_overlap);
+  }
+  const std::size_t best = RefineKeptRivals(models, matches[kept].model, level, k, &rms, up_turns, at_place);
   *out = std::move(rms[best]);
   return rivals[best];
 }

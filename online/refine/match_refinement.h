@@ -155,6 +155,15 @@ void SettleUpAngle(const SearchModels& models, int model, const GradientLevel& l
 // 0.80, 0.68, 0.78; +-4 / 8%: 0.76, 0.80, 0.68, 0.77).
 const std::vector<ObjectTurn>& KeptMatchTurns();
 
+// The detections kept among refined matches (`count` of them, `match(i)` and `pose(i)`): per
+// model, places strongest first by place score (RefinedPose::place_score), each not overlapping
+// a stronger one's search box by more than `max_overlap` (box IoU), at most `num_matches` per
+// model (0: any number); at each place, the match among those overlapping it that scores best
+// (Steger's score: the view, or the turn, that explains the place best; the place score ranks
+// views of one place worse, a mug's handle being thin). Their indices, in that order.
+std::vector<std::size_t> ChooseDetections(const std::function<const Match&(std::size_t)>& match, const std::function<const RefinedPose&(std::size_t)>& pose,
+                                          std::size_t count, double max_overlap, int num_matches);
+
 // The search options match-online (and bench_match) search with when the matches are refined:
 // 16 matches per one asked for, overlapping ones too. On coarse stored levels a wrong view (another
 // distance or turn) can outscore the right one at the same place, which then only the refined
@@ -206,11 +215,12 @@ constexpr double kSureScore = 0.7;
 std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap,
                                     const std::vector<std::size_t>& also_kept = {});
 // RefineKeptMatch for rivals[0] (the kept detection), and when it ends under kSureScore for the
-// others too; the index of the one with the best final score (the first of equal ones), which
-// alone is polished (the others are left before their polish). Rivals not needed are left as
-// they were.
+// others too; the index of the one with the best final place score (RefinedPose::place_score),
+// but of two at the kept one's place (`at_kept_place`, one flag per rival; none without) the best
+// final score; the first of equal ones. It alone is polished (the others are left before their
+// polish). Rivals not needed are left as they were.
 std::size_t RefineKeptRivals(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, std::vector<RefinedMatch>* rivals,
-                             bool up_turns);
+                             bool up_turns, const std::vector<bool>& at_kept_place = {});
 // Both, as match-online and bench_match run them: matches[kept] and its rivals among `matches`,
 // `ranked(i)` the ranking's refinement of matches[i] (its score the ranking score); the winner's
 // refinement in *out and its index into `matches` returned.

@@ -54,14 +54,27 @@ class EdgeImage {
     const float* r1 = r0 + magnitude_row_;
     return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
   }
-  // |cos| between the gradient at the pixel nearest (x, y) and `normal`, the gradient as the
-  // score counts it (GradientLevel::score_direction, where the level has one); 0 where there is
-  // none.
-  double Agreement(double x, double y, const Eigen::Vector2d& normal) const {
+  // At the pixel nearest (x, y), the gradient as the score counts it (GradientLevel::
+  // score_direction, where the level has one; of length w <= 1) against `normal`: *agreement gets
+  // w |cos|, *place w |cos|^kPlaceScorePower (RefinedPose::place_score); both 0 where there is
+  // no gradient.
+  void Agreement(double x, double y, const Eigen::Vector2d& normal, double* agreement, double* place) const {
+    *agreement = *place = 0;
     const int px = cvRound(x), py = cvRound(y);
-    if (unsigned(px) >= unsigned(w_) || unsigned(py) >= unsigned(h_)) return 0;
+    if (unsigned(px) >= unsigned(w_) || unsigned(py) >= unsigned(h_)) return;
     const float* d = score_direction_ + std::size_t(py) * score_direction_row_ + 2 * std::size_t(px);
-    return std::abs(d[0] * normal.x() + d[1] * normal.y());
+    const double a = std::abs(d[0] * normal.x() + d[1] * normal.y());
+    if (a == 0) return;
+    *agreement = a;
+    // cos^2, then by repeated squaring cos^16; w is 1 but for gradients under min_contrast.
+    static_assert(kPlaceScorePower == 16);
+    const double w2 = double(d[0]) * d[0] + double(d[1]) * d[1];
+    const bool unit = w2 >= 1 - 1e-6;
+    double p = unit ? a * a : std::min(1.0, a * a / w2);
+    p *= p;
+    p *= p;
+    p *= p;
+    *place = unit ? p : std::sqrt(w2) * p;
   }
 
  private:
@@ -389,16 +402,21 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
   Eigen::Matrix<double, 6, 6> cov = last_h.inverse() * last_sigma2;
   if (cov.allFinite()) out.covariance = cov;
   // The score at the refined pose: edge points on image edges of their direction.
-  double sum = 0;
+  double sum = 0, place_sum = 0;
   ProjectedEdges projected;
   for (std::size_t begin = 0; begin < prepared.size(); begin += kBlock) {
     const std::size_t count = std::min(kBlock, prepared.size() - begin);
     ProjectEdges(k, pose, prepared, begin, count, &projected);
     for (std::size_t i = 0; i < count; ++i) {
-      if (projected.ok[i]) sum += image.Agreement(projected.ux[i], projected.uy[i], Eigen::Vector2d(projected.nx[i], projected.ny[i]));
+      if (!projected.ok[i]) continue;
+      double agreement, place;
+      image.Agreement(projected.ux[i], projected.uy[i], Eigen::Vector2d(projected.nx[i], projected.ny[i]), &agreement, &place);
+      sum += agreement;
+      place_sum += place;
     }
   }
   out.score = sum / double(prepared.size());
+  out.place_score = place_sum / double(prepared.size());
   return out;
 }
 

@@ -145,18 +145,15 @@ int main(int argc, char** argv) {
       const auto matches = Search(models, pyramid, SearchOptionsForRefinement(o));
       stages->search += Seconds(t);
       t = std::chrono::steady_clock::now();
-      // As match-online: every match refined, the best one and its rivals refined again from
-      // their nearest views and (unless --no-up-turns) turned, the best final score kept.
+      // As match-online: every match refined, the chosen one (ChooseDetections) and its rivals
+      // refined again from their nearest views and (unless --no-up-turns) turned, and the best of
+      // them kept (RefineKeptRivals).
       std::vector<RefinedMatch> all = RefineForRanking(models, matches, pyramid[0], k, o.max_overlap);
       stages->ranking += Seconds(t);
-      std::size_t chosen = 0;
-      for (std::size_t i = 0; i < all.size(); ++i) {
-        if (all[i].pose.score > best) {
-          best = all[i].pose.score;
-          chosen = i;
-        }
-      }
-      if (best >= 0) {
+      const std::vector<std::size_t> chosen_ones = ChooseDetections([&](std::size_t i) -> const Match& { return matches[i]; },
+                                                                    [&](std::size_t i) -> const RefinedPose& { return all[i].pose; }, all.size(), o.max_overlap, 1);
+      if (!chosen_ones.empty()) {
+        const std::size_t chosen = chosen_ones.front();
         RefinedMatch kept;
         RefineKeptWithRivals(models, matches, [&](std::size_t i) -> const RefinedMatch& { return all[i]; }, chosen, o.max_overlap, pyramid[0], k, turns, &kept);
         best = kept.pose.score;

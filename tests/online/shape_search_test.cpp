@@ -545,6 +545,47 @@ TEST(PoseRefinement, ScoreCountsWeakGradientsInProportionDownToTheScoreContrast)
   EXPECT_EQ(not_counted, 0.0);
 }
 
+TEST(PoseRefinement, PlaceScoreCountsPointsThatAgreeToAFewDegrees) {
+  // A strong vertical step through x = 31.5 and edge points on it whose normals are turned 0, 10
+  // and 20 degrees off its gradient: the score counts |cos|, the place score |cos|^16. On a weak
+  // step (its gradient under --min-contrast) both count in proportion to the magnitude.
+  CameraIntrinsics k;
+  k.fx = k.fy = 100;
+  k.cx = k.cy = 31.5;
+  k.width = k.height = 64;
+  auto step = [](double height) {
+    cv::Mat img(64, 64, CV_8U);
+    for (int y = 0; y < 64; ++y)
+      for (int x = 0; x < 64; ++x) img.at<uchar>(y, x) = cv::saturate_cast<uchar>(100 + height * (0.5 + 0.5 * std::tanh((x - 31.5) / 1.2)));
+    return BuildGradientPyramid(img, {1, 10.f, 5.f})[0];
+  };
+  auto points = [](double off_deg) {
+    std::vector<EdgePoint> out;
+    for (int i = -20; i <= 20; ++i) out.push_back({Eigen::Vector3d(0, 0.01 * i, 1), off_deg * M_PI / 180});
+    return out;
+  };
+  RefineOptions score_only;
+  score_only.iterations = 0;
+  const Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  const GradientLevel strong = step(80);
+  ASSERT_GT(strong.magnitude.at<float>(32, 32), 10.f);
+  for (double off : {0.0, 10.0, 20.0}) {
+    const RefinedPose r = RefinePose(points(off), strong, k, pose, score_only);
+    const double c = std::cos(off * M_PI / 180);
+    EXPECT_NEAR(r.score, c, 1e-4) << off << " degrees off";
+    EXPECT_NEAR(r.place_score, std::pow(c, kPlaceScorePower), 1e-3) << off << " degrees off";
+  }
+  EXPECT_LT(RefinePose(points(20), strong, k, pose, score_only).place_score, 0.4);
+  const GradientLevel weak = step(24);
+  const double w = weak.magnitude.at<float>(32, 32) / 10;
+  ASSERT_GT(w, 0.5);
+  ASSERT_LT(w, 1.0);
+  const RefinedPose aligned = RefinePose(points(0), weak, k, pose, score_only), off = RefinePose(points(10), weak, k, pose, score_only);
+  EXPECT_NEAR(aligned.place_score, w, 0.01);
+  EXPECT_NEAR(aligned.place_score, aligned.score, 1e-6);
+  EXPECT_NEAR(off.place_score, w * std::pow(std::cos(10 * M_PI / 180), kPlaceScorePower), 0.01);
+}
+
 TEST(PoseRefinement, PullsPerturbedPosesOntoTheImageEdges) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
@@ -849,6 +890,36 @@ TEST(MatchRefinement, OfTwoPosesApartThatScoreAlikeTheOneAgreeingWithMoreOfTheIm
   EXPECT_FALSE(TurnReplaces(pose(near_deg, 0.73, 300), current));
   EXPECT_TRUE(TurnReplaces(pose(near_deg, 0.76, 150), current));
   EXPECT_FALSE(TurnReplaces(pose(near_deg, 0.75, 200), current)) << "a tie does not replace";
+}
+
+TEST(MatchRefinement, DetectionsArePlacesByPlaceScoreAndTheBestScoringMatchAtEach) {
+  std::vector<Match> matches;
+  std::vector<RefinedPose> poses;
+  auto add = [&](int model, double x, double score, double place_score) {
+    Match m;
+    m.model = model;
+    m.box = cv::Rect2d(x, 100, 50, 50);
+    matches.push_back(m);
+    RefinedPose p;
+    p.score = score;
+    p.place_score = place_score;
+    poses.push_back(p);
+  };
+  add(0, 100, 0.72, 0.40);  // 0: clutter: the best score, a low place score
+  add(0, 300, 0.66, 0.52);  // 1: the object, partly hidden
+  add(0, 303, 0.70, 0.48);  // 2: the object seen from a better view (or turn): it reports the place
+  add(0, 296, 0.60, 0.50);  // 3: and a worse one
+  add(1, 100, 0.50, 0.45);  // 4: another model's
+  auto choose = [&](double max_overlap, int num_matches, std::size_t count) {
+    return ChooseDetections([&](std::size_t i) -> const Match& { return matches[i]; }, [&](std::size_t i) -> const RefinedPose& { return poses[i]; }, count,
+                            max_overlap, num_matches);
+  };
+  EXPECT_EQ(choose(0.5, 1, matches.size()), (std::vector<std::size_t>{2, 4}));
+  EXPECT_EQ(choose(0.5, 2, matches.size()), (std::vector<std::size_t>{2, 0, 4}));
+  EXPECT_EQ(choose(0.5, 0, 2), (std::vector<std::size_t>{1, 0}));
+  // Overlaps not counted (max_overlap 1): every match its own place, in place-score order.
+  EXPECT_EQ(choose(1.0, 0, matches.size()), (std::vector<std::size_t>{1, 3, 2, 0, 4}));
+  EXPECT_TRUE(choose(0.5, 1, 0).empty());
 }
 
 TEST(MatchRefinement, RivalsAreRefinedOnlyWhenTheKeptOneEndsUnsure) {
