@@ -210,7 +210,13 @@ constexpr double kRivalMargin = 0.15;
 // On the 90-frame hidden sets, rivals elsewhere within 0.02 / 0.05 / 0.1: pitcher 0.911 -> 0.922 /
 // 0.933 / 0.933, generated mug 0.900 / 0.900 / 0.889, YCB mug 0.800 throughout (false positives
 // 11.1 -> 11.1 / 12.2 / 12.2), teapot unchanged.
+// On the place score (RefinedPose::place_score), 0.03 / 0.08: the fresh seed-31 hidden sets'
+// recall summed 3.576 / 3.580 against 0.05's 3.584.
 constexpr double kOtherPlaceMargin = 0.05;
+// Sure by place score instead (rivals refined when the kept one's is under 0.55): fresh hidden
+// sets (seeds 31 / 23) summed +0.040 / +0.013 (the generated mug 0.853 -> 0.877 / 0.867 ->
+// 0.880), the recall bench's 16 sets a frame fewer, bench_match 2% slower on one thread (7.3-7.4
+// -> 7.5 ms, against 3x LINE-2D's 21.6-21.9); under 0.5: +0.016 / -0.006 at no cost. Not taken.
 constexpr double kSureScore = 0.7;
 std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap,
                                     const std::vector<std::size_t>& also_kept = {});
@@ -222,7 +228,8 @@ std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std
 std::size_t RefineKeptRivals(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, std::vector<RefinedMatch>* rivals,
                              bool up_turns, const std::vector<bool>& at_kept_place = {});
 // Both, as match-online and bench_match run them: matches[kept] and its rivals among `matches`,
-// `ranked(i)` the ranking's refinement of matches[i] (its score the ranking score); the winner's
+// `ranked(i)` the ranking's refinement of matches[i] (its place score the ranking score that
+// KeptRivals reads: the margins above were measured on Steger's score and kept); the winner's
 // refinement in *out and its index into `matches` returned.
 std::size_t RefineKeptWithRivals(const SearchModels& models, const std::vector<Match>& matches, const std::function<const RefinedMatch&(std::size_t)>& ranked,
                                  std::size_t kept, double max_overlap, const GradientLevel& level, const CameraIntrinsics& k, bool up_turns, RefinedMatch* out,

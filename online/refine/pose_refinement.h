@@ -112,7 +112,7 @@ struct RefinedPose {
   int inliers = 0;
   double score = 0;        // Steger's score of the points at the refined pose
   // The same mean with each point's |cos| raised to kPlaceScorePower: what tells an object from
-  // clutter at another place (the detections' ranking, their rivals, the overlap test).
+  // clutter at another place (ChooseDetections, KeptRivals, RefineKeptRivals).
   double place_score = 0;
   bool converged = false;  // stopped by converged_px before the last iteration
 };
