@@ -7,29 +7,18 @@
 #include <cmath>
 
 #include "common/error.h"
+#include "soft_step.h"
 
 namespace protofind {
 namespace {
 
-cv::Mat Step(double angle_rad, uchar a, uchar b) {
-  // The grey level changes from a to b across a line through the centre with normal angle_rad,
-  // with a soft (anti-aliased) edge, as a lens gives.
-  cv::Mat img(64, 64, CV_8U);
-  const double nx = std::cos(angle_rad), ny = std::sin(angle_rad);
-  for (int y = 0; y < 64; ++y) {
-    for (int x = 0; x < 64; ++x) {
-      const double t = 0.5 + 0.5 * std::tanh(((x - 31.5) * nx + (y - 31.5) * ny) / 1.2);
-      img.at<uchar>(y, x) = cv::saturate_cast<uchar>(a + (b - a) * t);
-    }
-  }
-  return img;
-}
+using testing::SoftStep;
 
 TEST(GradientPyramid, DirectionIgnoresPolarity) {
   for (int k = 0; k < 8; ++k) {
     const double angle = k * M_PI / 8;
     for (bool flip : {false, true}) {
-      const cv::Mat img = flip ? Step(angle, 200, 40) : Step(angle, 40, 200);
+      const cv::Mat img = flip ? SoftStep(angle, 200, 40) : SoftStep(angle, 40, 200);
       const auto levels = BuildGradientPyramid(img, {1, 10.f});
       // The strongest pixel lies on the edge; its direction is the edge normal, mod pi.
       cv::Point at;
@@ -44,8 +33,8 @@ TEST(GradientPyramid, DirectionIgnoresPolarity) {
 }
 
 TEST(GradientPyramid, WeakGradientsHaveNoDirection) {
-  const auto strong = BuildGradientPyramid(Step(0, 100, 140), {1, 10.f});
-  const auto weak = BuildGradientPyramid(Step(0, 100, 104), {1, 10.f});
+  const auto strong = BuildGradientPyramid(SoftStep(0, 100, 140), {1, 10.f});
+  const auto weak = BuildGradientPyramid(SoftStep(0, 100, 104), {1, 10.f});
   EXPECT_GT(cv::countNonZero(strong[0].bins), 0);
   EXPECT_EQ(cv::countNonZero(weak[0].bins), 0);
   // A flat image has no direction anywhere.
@@ -55,7 +44,7 @@ TEST(GradientPyramid, WeakGradientsHaveNoDirection) {
 TEST(GradientPyramid, ScoreDirectionCountsWeakerStepsInProportion) {
   // A step whose strongest pixels lie between the score's contrast (5) and the search's (10).
   const double angle = 0.3;
-  const auto weak = BuildGradientPyramid(Step(angle, 100, 124), {2, 10.f, 5.f});
+  const auto weak = BuildGradientPyramid(SoftStep(angle, 100, 124), {2, 10.f, 5.f});
   cv::Point at;
   double peak = 0;
   cv::minMaxLoc(weak[0].magnitude, nullptr, &peak, nullptr, &at);
@@ -77,7 +66,7 @@ TEST(GradientPyramid, ScoreDirectionCountsWeakerStepsInProportion) {
   }
   EXPECT_TRUE(weak[1].score_direction.empty());  // level 0 only
   // Where the step is strong enough for the search, both are the same unit gradient.
-  const auto strong = BuildGradientPyramid(Step(angle, 100, 160), {1, 10.f, 5.f});
+  const auto strong = BuildGradientPyramid(SoftStep(angle, 100, 160), {1, 10.f, 5.f});
   int compared = 0;
   for (int y = 0; y < 64; ++y) {
     for (int x = 0; x < 64; ++x) {
@@ -91,9 +80,9 @@ TEST(GradientPyramid, ScoreDirectionCountsWeakerStepsInProportion) {
   }
   EXPECT_GT(compared, 0);
   // The same contrast for both: one image.
-  const auto same = BuildGradientPyramid(Step(angle, 100, 124), {1, 10.f, 10.f});
+  const auto same = BuildGradientPyramid(SoftStep(angle, 100, 124), {1, 10.f, 10.f});
   EXPECT_EQ(same[0].score_direction.data, same[0].direction.data);
-  EXPECT_THROW(BuildGradientPyramid(Step(angle, 100, 124), {1, 10.f, -1.f}), Error);
+  EXPECT_THROW(BuildGradientPyramid(SoftStep(angle, 100, 124), {1, 10.f, -1.f}), Error);
 }
 
 TEST(GradientPyramid, LevelsHalveAndStopAtSmallSizes) {

@@ -22,6 +22,7 @@
 #include "offline/database/kitchen.h"
 #include "offline/scenes/scene_renderer.h"
 #include "offline/views/build_views.h"
+#include "soft_step.h"
 #include "test_util.h"
 
 namespace protofind {
@@ -523,9 +524,7 @@ TEST(PoseRefinement, ScoreCountsWeakGradientsInProportionDownToTheScoreContrast)
   // A vertical step of 24 grey levels through x = 31.5 (its strongest pixels between 5 and 10),
   // and edge points along it: the score counts them, in proportion to the magnitude over 10, with
   // the score's contrast at 5, not at 10.
-  cv::Mat img(64, 64, CV_8U);
-  for (int y = 0; y < 64; ++y)
-    for (int x = 0; x < 64; ++x) img.at<uchar>(y, x) = cv::saturate_cast<uchar>(100 + 24 * (0.5 + 0.5 * std::tanh((x - 31.5) / 1.2)));
+  const cv::Mat img = testing::SoftStep(0, 100, 124);
   CameraIntrinsics k;
   k.fx = k.fy = 100;
   k.cx = k.cy = 31.5;
@@ -553,12 +552,7 @@ TEST(PoseRefinement, PlaceScoreCountsPointsThatAgreeToAFewDegrees) {
   k.fx = k.fy = 100;
   k.cx = k.cy = 31.5;
   k.width = k.height = 64;
-  auto step = [](double height) {
-    cv::Mat img(64, 64, CV_8U);
-    for (int y = 0; y < 64; ++y)
-      for (int x = 0; x < 64; ++x) img.at<uchar>(y, x) = cv::saturate_cast<uchar>(100 + height * (0.5 + 0.5 * std::tanh((x - 31.5) / 1.2)));
-    return BuildGradientPyramid(img, {1, 10.f, 5.f})[0];
-  };
+  auto step = [](uchar height) { return BuildGradientPyramid(testing::SoftStep(0, 100, uchar(100 + height)), {1, 10.f, 5.f})[0]; };
   auto points = [](double off_deg) {
     std::vector<EdgePoint> out;
     for (int i = -20; i <= 20; ++i) out.push_back({Eigen::Vector3d(0, 0.01 * i, 1), off_deg * M_PI / 180});
