@@ -407,6 +407,7 @@ RefineOptions PolishOptions() {
   polish.final_tukey_px = kPolishTukeyPx;
   polish.interpolate = true;
   polish.converged_px = 0;
+  polish.iterations = kPolishIterations;
   return polish;
 }
 
@@ -427,7 +428,7 @@ void RefineKeptMatchUnpolished(const SearchModels& models, int model, const Grad
 }
 
 // The pose reported: polished from where it stands, with interpolated edges and Tukey's c
-// narrowing to kPolishTukeyPx, all iterations (not stopped at the convergence test, whose jitter
+// narrowing to kPolishTukeyPx, kPolishIterations (not stopped at the convergence test, whose jitter
 // of a few hundredths of a pixel is worth a few hundredths of a degree); the score as it was.
 void Polish(const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r) {
   const double score = r->pose.score, place_score = r->pose.place_score;
@@ -495,7 +496,7 @@ std::size_t RefineKeptRivals(const SearchModels& models, int model, const Gradie
   if (r.empty()) return 0;
   RefineKeptMatchUnpolished(models, model, level, k, &r[0], up_turns);
   std::size_t best = 0;
-  if (r.size() > 1 && r[0].pose.score < kSureScore) {
+  if (r.size() > 1 && (r[0].pose.score < kSureScore || r[0].pose.place_score < kSurePlaceScore)) {
     tbb::parallel_for(std::size_t(1), r.size(), [&](std::size_t i) { RefineKeptMatchUnpolished(models, model, level, k, &r[i], up_turns); });
     // In order: the first of equal scores, whatever the thread count. Two at the kept one's place
     // compare by score, others by place score.

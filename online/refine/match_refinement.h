@@ -183,8 +183,13 @@ SearchOptions SearchOptionsForRefinement(const SearchOptions& options);
 // 0.6-0.67 m the median translation error went 2.6 -> 0.7 mm (distance 0.42% -> 0.11% short)
 // and the rotation 0.33 -> 0.23 degrees; c 0.6 / 0.85 gave 0.8 mm, 20 iterations 0.6 mm.
 constexpr double kPolishTukeyPx = 0.7;
+// Its iterations, every one run (no convergence test): 10 -> 6 gave the bench's frames a median
+// rotation error of 0.22 degrees against 0.24 and translation 0.10% of the distance both (90th
+// percentile 0.25% against 0.24%; 4 iterations: 0.11%), and took 0.2 ms a frame off the kept
+// refinement (2.4 -> 2.2 ms on one thread).
+constexpr int kPolishIterations = 6;
 // The options of that polish: from a 2 px search range, interpolated edges, Tukey's c narrowing
-// to kPolishTukeyPx, all iterations.
+// to kPolishTukeyPx, kPolishIterations iterations.
 RefineOptions PolishOptions();
 void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r, bool up_turns);
 
@@ -193,7 +198,8 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
 // at the same place, most of all with the object partly hidden (YCB mug up to 25% hidden, 90
 // frames: of 10 frames where the true pose outscored the reported one, 8 had a match at the place,
 // ranked 2nd to 8th, that RefineKeptMatch took to the truth). So when the kept detection ends
-// under kSureScore, the kept refinement runs for its rivals too and the best final score wins.
+// under kSureScore (or its place score under kSurePlaceScore), the kept refinement runs for its
+// rivals too and the best final score wins.
 // The rivals of matches[kept]: the matches of its model whose search boxes overlap its box by
 // more than `max_overlap` and whose ranking score (`ranking_scores`, one per match) is at least
 // its own less kRivalMargin, and those elsewhere within kOtherPlaceMargin of it (a partly hidden
@@ -213,15 +219,20 @@ constexpr double kRivalMargin = 0.15;
 // On the place score (RefinedPose::place_score), 0.03 / 0.08: the fresh seed-31 hidden sets'
 // recall summed 3.576 / 3.580 against 0.05's 3.584.
 constexpr double kOtherPlaceMargin = 0.05;
-// Sure by place score instead (rivals refined when the kept one's is under 0.55): fresh hidden
-// sets (seeds 31 / 23) summed +0.040 / +0.013 (the generated mug 0.853 -> 0.877 / 0.867 ->
-// 0.880), the recall bench's 16 sets a frame fewer, bench_match 2% slower on one thread (7.3-7.4
-// -> 7.5 ms, against 3x LINE-2D's 21.6-21.9); under 0.5: +0.016 / -0.006 at no cost. Not taken.
 constexpr double kSureScore = 0.7;
+// Nor is one whose place score (RefinedPose::place_score) ends under kSurePlaceScore: a pose that
+// scores well but whose points agree less sharply is often another view or turn of the object at
+// its place (refining only the rivals elsewhere for it found nothing more). On fresh 300-frame
+// hidden sets (seeds 31 / 23) recall summed 3.584 / 3.667 -> 3.624 / 3.680 (the generated mug
+// 0.853 -> 0.877 / 0.867 -> 0.880, the YCB mug 0.867 -> 0.877 / 0.887), false positives 35.0 /
+// 29.3 -> 31.0 / 28.0 per 100 frames; unoccluded (seed 23) the same; the recall bench's 16 sets
+// 15.325 -> 15.313 (a frame); bench_match's kept refinement 0.2 ms slower (one frame of 30 ends
+// at 0.549), paid for by kPolishIterations. At 0.5: 3.600 / 3.661 at no cost; 0.6 (seed 31) 3.614.
+constexpr double kSurePlaceScore = 0.55;
 std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap,
                                     const std::vector<std::size_t>& also_kept = {});
-// RefineKeptMatch for rivals[0] (the kept detection), and when it ends under kSureScore for the
-// others too; the index of the one with the best final place score (RefinedPose::place_score),
+// RefineKeptMatch for rivals[0] (the kept detection), and when it ends under kSureScore (or under
+// kSurePlaceScore on the place score) for the others too; the index of the one with the best final place score (RefinedPose::place_score),
 // but of two at the kept one's place (`at_kept_place`, one flag per rival; none without) the best
 // final score; the first of equal ones. It alone is polished (the others are left before their
 // polish). Rivals not needed are left as they were.
