@@ -496,7 +496,7 @@ std::size_t RefineKeptRivals(const SearchModels& models, int model, const Gradie
   if (r.empty()) return 0;
   RefineKeptMatchUnpolished(models, model, level, k, &r[0], up_turns);
   std::size_t best = 0;
-  if (r.size() > 1 && (r[0].pose.score < kSureScore || r[0].pose.place_score < kSurePlaceScore)) {
+  if (r.size() > 1 && !KeptIsSure(r[0].pose)) {
     tbb::parallel_for(std::size_t(1), r.size(), [&](std::size_t i) { RefineKeptMatchUnpolished(models, model, level, k, &r[i], up_turns); });
     // In order: the first of equal scores, whatever the thread count. Two at the kept one's place
     // compare by score, others by place score.

@@ -229,6 +229,9 @@ constexpr double kSureScore = 0.7;
 // 15.325 -> 15.313 (a frame); bench_match's kept refinement 0.2 ms slower (one frame of 30 ends
 // at 0.549), paid for by kPolishIterations. At 0.5: 3.600 / 3.661 at no cost; 0.6 (seed 31) 3.614.
 constexpr double kSurePlaceScore = 0.55;
+// Whether a kept detection's final pose is sure: its score at least kSureScore and its place score
+// at least kSurePlaceScore.
+inline bool KeptIsSure(const RefinedPose& p) { return p.score >= kSureScore && p.place_score >= kSurePlaceScore; }
 std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap,
                                     const std::vector<std::size_t>& also_kept = {});
 // RefineKeptMatch for rivals[0] (the kept detection), and when it ends under kSureScore (or under
