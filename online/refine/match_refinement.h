@@ -198,8 +198,7 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
 // at the same place, most of all with the object partly hidden (YCB mug up to 25% hidden, 90
 // frames: of 10 frames where the true pose outscored the reported one, 8 had a match at the place,
 // ranked 2nd to 8th, that RefineKeptMatch took to the truth). So when the kept detection ends
-// under kSureScore (or its place score under kSurePlaceScore), the kept refinement runs for its
-// rivals too and the best final score wins.
+// under kSureScore, the kept refinement runs for its rivals too and the best final score wins.
 // The rivals of matches[kept]: the matches of its model whose search boxes overlap its box by
 // more than `max_overlap` and whose ranking score (`ranking_scores`, one per match) is at least
 // its own less kRivalMargin, and those elsewhere within kOtherPlaceMargin of it (a partly hidden
@@ -220,22 +219,20 @@ constexpr double kRivalMargin = 0.15;
 // recall summed 3.576 / 3.580 against 0.05's 3.584.
 constexpr double kOtherPlaceMargin = 0.05;
 constexpr double kSureScore = 0.7;
-// Nor is one whose place score (RefinedPose::place_score) ends under kSurePlaceScore: a pose that
-// scores well but whose points agree less sharply is often another view or turn of the object at
-// its place (refining only the rivals elsewhere for it found nothing more). On fresh 300-frame
-// hidden sets (seeds 31 / 23) recall summed 3.584 / 3.667 -> 3.624 / 3.680 (the generated mug
-// 0.853 -> 0.877 / 0.867 -> 0.880, the YCB mug 0.867 -> 0.877 / 0.887), false positives 35.0 /
-// 29.3 -> 31.0 / 28.0 per 100 frames; unoccluded (seed 23) the same; the recall bench's 16 sets
-// 15.325 -> 15.313 (a frame); bench_match's kept refinement 0.2 ms slower (one frame of 30 ends
-// at 0.549), paid for by kPolishIterations. At 0.5: 3.600 / 3.661 at no cost; 0.6 (seed 31) 3.614.
-constexpr double kSurePlaceScore = 0.55;
-// Whether a kept detection's final pose is sure: its score at least kSureScore and its place score
-// at least kSurePlaceScore.
-inline bool KeptIsSure(const RefinedPose& p) { return p.score >= kSureScore && p.place_score >= kSurePlaceScore; }
+// Sure by the place score too (unsure under 0.55: a pose that scores well but whose points agree
+// less sharply is often another view or turn at its place; refining only the rivals elsewhere for
+// it found nothing more): on fresh 300-frame hidden sets (seeds 31 / 23) recall summed 3.584 /
+// 3.667 -> 3.624 / 3.680 (the generated mug 0.853 -> 0.877 / 0.867 -> 0.880), false positives
+// 35.0 / 29.3 -> 31.0 / 28.0 per 100 frames, the recall bench's 16 sets a frame fewer,
+// bench_match's kept refinement 0.2 ms slower; but the demo's first frame then chose the table
+// whose legs and top look like a mug (14 models there, belief 0.84 against the mug's 0.76; with
+// the beliefs summing place scores 0.61 against 0.56). At 0.5: 3.600 / 3.661. Not taken.
+// Whether a kept detection's final pose is sure: its score at least kSureScore.
+inline bool KeptIsSure(const RefinedPose& p) { return p.score >= kSureScore; }
 std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std::vector<double>& ranking_scores, std::size_t kept, double max_overlap,
                                     const std::vector<std::size_t>& also_kept = {});
-// RefineKeptMatch for rivals[0] (the kept detection), and when it ends under kSureScore (or under
-// kSurePlaceScore on the place score) for the others too; the index of the one with the best final place score (RefinedPose::place_score),
+// RefineKeptMatch for rivals[0] (the kept detection), and when it ends under kSureScore for the
+// others too; the index of the one with the best final place score (RefinedPose::place_score),
 // but of two at the kept one's place (`at_kept_place`, one flag per rival; none without) the best
 // final score; the first of equal ones. It alone is polished (the others are left before their
 // polish). Rivals not needed are left as they were.

@@ -957,16 +957,9 @@ TEST(MatchRefinement, RivalsAreRefinedOnlyWhenTheKeptOneEndsUnsure) {
   rivals = {near, lost};
   EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, true), 0u);
   EXPECT_TRUE(KeptIsSure(rivals[0].pose));
-  // Sure takes both scores: a pose that scores well but whose points agree less sharply is not.
   RefinedPose p;
   p.score = kSureScore;
-  p.place_score = kSurePlaceScore;
   EXPECT_TRUE(KeptIsSure(p));
-  p.place_score = kSurePlaceScore - 0.01;
-  EXPECT_FALSE(KeptIsSure(p));
-  p.score = 1;
-  EXPECT_FALSE(KeptIsSure(p));
-  p.place_score = 1;
   p.score = kSureScore - 0.01;
   EXPECT_FALSE(KeptIsSure(p));
   EXPECT_TRUE(rivals[1].pose.camera_from_object.matrix() == lost.pose.camera_from_object.matrix());
