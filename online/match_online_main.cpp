@@ -435,7 +435,9 @@ int Run(const Options& o) {
     StereoFrame stereo_frame;
     if (stereo) {
       stereo_frame.left = pyramid[0];
-      stereo_frame.right = BuildGradientPyramid(right_frame, GradientPyramidOptions{1, o.search.min_contrast, o.score_contrast})[0];
+      GradientPyramidOptions right_gp = gp;  // the left frame's contrasts, its full-resolution level only
+      right_gp.levels = 1;
+      stereo_frame.right = BuildGradientPyramid(right_frame, right_gp)[0];
       cv::cvtColor(frame, stereo_frame.left_grey, cv::COLOR_BGR2GRAY);
       cv::cvtColor(right_frame, stereo_frame.right_grey, cv::COLOR_BGR2GRAY);
     }

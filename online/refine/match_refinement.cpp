@@ -63,7 +63,7 @@ std::vector<RefinedMatch> RefineForRanking(const SearchModels& models, const std
     if (out[i].pose.converged) continue;
     bool led = false;
     for (std::size_t j = 0; j < matches.size() && !led; ++j) {
-      led = j != i && matches[j].model == matches[i].model && out[j].pose.score > out[i].pose.score + kRankingLead && BoxIoU(matches[i].box, matches[j].box) > max_overlap;
+      led = j != i && out[j].pose.score > out[i].pose.score + kRankingLead && SamePlace(matches[i], matches[j], max_overlap);
     }
     if (!led) go_on.push_back(i);
   }
@@ -451,7 +451,7 @@ std::vector<std::size_t> ChooseDetections(const std::function<const Match&(std::
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
     return match(a).model != match(b).model ? match(a).model < match(b).model : pose(a).place_score > pose(b).place_score;
   });
-  auto overlap = [&](std::size_t a, std::size_t b) { return match(a).model == match(b).model && BoxIoU(match(a).box, match(b).box) > max_overlap; };
+  auto overlap = [&](std::size_t a, std::size_t b) { return SamePlace(match(a), match(b), max_overlap); };
   std::vector<std::size_t> places, out;
   std::map<int, int> per_model;
   for (std::size_t i : order) {
@@ -474,7 +474,7 @@ std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std
   std::vector<std::size_t> out;
   for (std::size_t i = 0; i < matches.size(); ++i) {
     if (i != kept && matches[i].model != matches[kept].model) continue;
-    const bool at_its_place = BoxIoU(matches[i].box, matches[kept].box) > max_overlap;
+    const bool at_its_place = SamePlace(matches[i], matches[kept], max_overlap);
     if (!at_its_place) {
       bool anothers = false;
       for (std::size_t j : also_kept) anothers = anothers || j == i || BoxIoU(matches[i].box, matches[j].box) > max_overlap;
@@ -519,7 +519,7 @@ std::size_t RefineKeptWithRivals(const SearchModels& models, const std::vector<M
   std::vector<bool> at_place;
   for (std::size_t i : rivals) {
     rms.push_back(ranked(i));
-    at_place.push_back(i == kept || BoxIoU(matches[i].box, matches[kept].box) > max_overlap);
+    at_place.push_back(i == kept || SamePlace(matches[i], matches[kept], max_overlap));
   }
   const std::size_t best = RefineKeptRivals(models, matches[kept].model, level, k, &rms, up_turns, at_place);
   *out = std::move(rms[best]);

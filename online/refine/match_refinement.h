@@ -155,6 +155,10 @@ void SettleUpAngle(const SearchModels& models, int model, const GradientLevel& l
 // 0.80, 0.68, 0.78; +-4 / 8%: 0.76, 0.80, 0.68, 0.77).
 const std::vector<ObjectTurn>& KeptMatchTurns();
 
+// Whether two matches are at one place: of one model, their search boxes overlapping by more than
+// `max_overlap` (box IoU). The ranking's lead, the choice of detections and their rivals all go by it.
+inline bool SamePlace(const Match& a, const Match& b, double max_overlap) { return a.model == b.model && BoxIoU(a.box, b.box) > max_overlap; }
+
 // The detections kept among refined matches (`count` of them, `match(i)` and `pose(i)`): per
 // model, places strongest first by place score (RefinedPose::place_score), each not overlapping
 // a stronger one's search box by more than `max_overlap` (box IoU), at most `num_matches` per
