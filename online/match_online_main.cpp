@@ -321,6 +321,7 @@ int Run(const Options& o) {
   gp.levels = 1;
   gp.min_contrast = o.search.min_contrast;
   gp.score_contrast = o.score_contrast;
+  gp.lazy_finest = true;
   std::vector<int> first_model;
   std::map<int, std::string> model_labels;  // global model index -> query label
   std::vector<std::string> model_names;

@@ -128,6 +128,7 @@ Eigen::Isometry3d PlaceSideways(const std::vector<EdgePoint>& points, const Grad
   }
   *best_fit = 0;
   if (pts.empty()) return pose;
+  level.Ensure(x_lo - reach_px - 2, y_lo - reach_px - 2, x_hi + reach_px + 2, y_hi + reach_px + 2);  // the coarse steps, then 2 px around
   const int w = level.direction.cols, h = level.direction.rows;
   const float* dir = level.direction.ptr<float>(0);
   auto fit = [&](int dx, int dy) {

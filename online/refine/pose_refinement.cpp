@@ -87,6 +87,32 @@ class EdgeImage {
   int w_, h_;
 };
 
+// Pixel bounds (inclusive) of a part of a lazily made level (GradientLevel::Ensure).
+struct PixelBox {
+  int x_lo = 0, y_lo = 0, x_hi = -1, y_hi = -1;
+};
+
+// The pixels within `margin` of the points `projected` holds (the first `count`; those not ok
+// are left out); empty when none is.
+PixelBox BoxAround(const ProjectedEdges& projected, std::size_t count, int margin) {
+  constexpr double kFar = 1e9;
+  double x_lo = kFar, x_hi = -kFar, y_lo = kFar, y_hi = -kFar;
+  for (std::size_t i = 0; i < count; ++i) {
+    const bool ok = projected.ok[i] != 0;
+    x_lo = std::min(x_lo, ok ? projected.ux[i] : kFar);
+    x_hi = std::max(x_hi, ok ? projected.ux[i] : -kFar);
+    y_lo = std::min(y_lo, ok ? projected.uy[i] : kFar);
+    y_hi = std::max(y_hi, ok ? projected.uy[i] : -kFar);
+  }
+  if (x_lo > x_hi) return {};
+  auto px = [](double v) { return int(std::clamp(v, -1e6, 1e6)); };
+  return {px(std::floor(x_lo)) - margin, px(std::floor(y_lo)) - margin, px(std::ceil(x_hi)) + margin, px(std::ceil(y_hi)) + margin};
+}
+
+void EnsureBox(const GradientLevel& level, const PixelBox& box) {
+  if (box.x_lo <= box.x_hi) level.Ensure(box.x_lo, box.y_lo, box.x_hi, box.y_hi);
+}
+
 // One iteration's normal equations over a run of points.
 struct Normal {
   Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
@@ -283,6 +309,7 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
       const std::size_t begin = block * kBlock, count = std::min(kBlock, prepared.size() - begin);
       ProjectedEdges projected;
       ProjectEdges(k, pose, prepared, begin, count, &projected);
+      if (level.lazy()) EnsureBox(level, BoxAround(projected, count, r + 3));  // the edge search's reach, one more pixel, and the interpolation's
       for (std::size_t i = 0; i < count; ++i) {
         if (!projected.ok[i]) continue;
         const Eigen::Vector2d u(projected.ux[i], projected.uy[i]), n(projected.nx[i], projected.ny[i]);
@@ -407,6 +434,7 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
   for (std::size_t begin = 0; begin < prepared.size(); begin += kBlock) {
     const std::size_t count = std::min(kBlock, prepared.size() - begin);
     ProjectEdges(k, pose, prepared, begin, count, &projected);
+    if (level.lazy()) EnsureBox(level, BoxAround(projected, count, 1));
     for (std::size_t i = 0; i < count; ++i) {
       if (!projected.ok[i]) continue;
       double agreement, place;

@@ -4,6 +4,7 @@
 // the polarity dropped, and the direction quantised into 8 bins over [0, pi) as a bit mask.
 #include <opencv2/core.hpp>
 
+#include <memory>
 #include <vector>
 
 namespace protofind {
@@ -33,8 +34,16 @@ struct GradientPyramidOptions {
   int levels = 4;             // pyramid levels, level 0 is the full image; [1, 10]
   float min_contrast = 10.f;  // gradient magnitude (grey levels per pixel) below which a pixel has no direction
   float score_contrast = kDefaultScoreContrast;  // level 0's score_direction counts from here (at or above min_contrast: as `direction`)
+  // Level 0's gradients made where they are first read (GradientLevel::Ensure), in tiles of 64 x
+  // 16 pixels, instead of all at once: it is the most costly level, and a frame's search and
+  // refinement read it only at the places the coarser levels point to (on bench_match's frames
+  // an eighth of it; the pyramid 1.2 -> 0.5 ms a frame, the search and refinement 0.3 ms slower
+  // for the tiles made there and the tests of what is made). match-online and bench_match use it.
+  bool lazy_finest = false;
   void Check() const;         // UsageError naming the field
 };
+
+class GradientTiles;
 
 struct GradientLevel {
   cv::Mat magnitude;  // CV_32F, grey levels per pixel
@@ -44,6 +53,17 @@ struct GradientLevel {
   // min_contrast up, times magnitude / min_contrast between score_contrast and min_contrast, (0, 0)
   // below. Empty on the other levels (and the score reads `direction`).
   cv::Mat score_direction;
+
+  // A lazily made level (GradientPyramidOptions::lazy_finest) holds its pixels only where Ensure
+  // has made them: whoever reads the images calls Ensure for the pixels it reads first (from any
+  // thread; each tile is made once, the same values whichever thread makes it). For a level made
+  // in full, both are no-ops.
+  void Ensure(int x_lo, int y_lo, int x_hi, int y_hi) const;  // the pixels x_lo..x_hi, y_lo..y_hi (inclusive, clipped to the image)
+  void EnsureAll() const;
+  double MadeShare() const;  // of the level's tiles (by pixels, nearly), made so far; 1 for a level made in full
+  bool Made(int x, int y) const;  // whether the pixel is made (false off the image)
+  bool lazy() const { return tiles != nullptr; }
+  std::shared_ptr<const GradientTiles> tiles;  // null: made in full
 };
 
 // Number of orientation bins of GradientLevel::bins.
@@ -53,7 +73,8 @@ int OrientationBin(double angle_rad);
 
 // `image` is 8-bit grey or BGR (for colour, each pixel takes the channel with the strongest
 // gradient, as LINE-2D does). Levels halve the size (cv::pyrDown) until `levels` or until a side
-// would drop under 8 pixels.
+// would drop under 8 pixels. The image is copied: it may change once this returns, also for a
+// lazily made level 0.
 std::vector<GradientLevel> BuildGradientPyramid(const cv::Mat& image, const GradientPyramidOptions& options = {});
 
 }  // namespace protofind

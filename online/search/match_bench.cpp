@@ -130,13 +130,18 @@ int main(int argc, char** argv) {
     // Ours: the search and the refinement of its best match, as match-online runs them.
     struct Stages {
       double pyramid = 0, search = 0, refine = 0, ranking = 0;  // ranking: the part of refine before RefineKeptMatch
+      double made = 0;  // the full-resolution level's share made (GradientPyramidOptions::lazy_finest), summed over frames
     };
     // One frame, as match-online matches it: whether the frame's object was found.
     auto match_frame = [&](const Frame& f, bool turns, Stages* stages) {
       SearchOptions o;
       int levels = models.models[0].levels.back().level + 1;
       auto t = std::chrono::steady_clock::now();
-      const auto pyramid = BuildGradientPyramid(f.image, {levels, o.min_contrast});
+      GradientPyramidOptions gp;  // as match-online makes it
+      gp.levels = levels;
+      gp.min_contrast = o.min_contrast;
+      gp.lazy_finest = true;
+      const auto pyramid = BuildGradientPyramid(f.image, gp);
       stages->pyramid += Seconds(t);
       o.num_matches = 1;
       double best = -1;
@@ -160,6 +165,7 @@ int main(int argc, char** argv) {
         at = k.Project(kept.pose.camera_from_object * centre);
       }
       stages->refine += Seconds(t);
+      stages->made += pyramid[0].MadeShare();
       return best >= 0.6 && (at - truth_px(f)).norm() <= 10;
     };
     // The frames one after the other, or (`in_flight` > 1) as match-online's stream: up to that
@@ -188,6 +194,7 @@ int main(int argc, char** argv) {
           stages->search += s.search;
           stages->refine += s.refine;
           stages->ranking += s.ranking;
+          stages->made += s.made;
         }
       }
       return Seconds(start) / double(frames.size());
@@ -246,6 +253,7 @@ int main(int argc, char** argv) {
                   threads, threads > 1 ? "s" : "", 1000 * s.pyramid / n, 1000 * s.search / n, 1000 * s.refine / n, 1000 * s.ranking / n,
                   1000 * (s.refine - s.ranking) / n);
     }
+    std::printf("  the full-resolution level made where read: %.0f%% of it per frame\n", 100 * s1.made / n);
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_match: %s\n", e.what());

@@ -165,6 +165,7 @@ SearchModels::FeatureColumns SearchModels::Columns(const std::vector<float>& dx,
     c.dy[i] = dy[i];
     c.nx[i] = std::cos(features[i].angle);
     c.ny[i] = std::sin(features[i].angle);
+    c.radius = std::max(c.radius, std::hypot(dx[i], dy[i]));
   }
   return c;
 }
@@ -177,6 +178,7 @@ SearchModels::FeatureColumns SearchModels::EvenColumns(const FeatureColumns& all
     c.dy[j] = all.dy[i];
     c.nx[j] = all.nx[i];
     c.ny[j] = all.ny[i];
+    c.radius = std::max(c.radius, std::hypot(c.dx[j], c.dy[j]));
   }
   return c;
 }
@@ -188,6 +190,7 @@ namespace {
 struct ScoreSetup {
   float h[9];       // row-major
   float c, s;       // cos and sin of the roll
+  const GradientLevel* level;
   const float* direction;
   std::size_t stride;  // floats per row of the direction image
   int w, h_px;
@@ -208,6 +211,7 @@ ScoreSetup PlacementSetup(const GradientLevel& level, const CameraIntrinsics& k,
   for (int i = 0; i < 9; ++i) q.h[i] = float(hd(i / 3, i % 3));
   q.c = float(std::cos(r));
   q.s = float(std::sin(r));
+  q.level = &level;
   q.direction = level.direction.ptr<float>(0);
   q.stride = level.direction.step1();
   q.w = level.direction.cols;
@@ -318,10 +322,35 @@ __attribute__((target("avx2"))) double ScoreAvx2(const SearchModels::FeatureColu
   return LaneSum(lanes) / double(n);
 }
 
+// For a lazily made level (GradientLevel::Ensure), the pixels that features within `radius` of
+// the centre land on under the placement `q`: the square of that half-width through its
+// homography (lines stay lines), or all of them if part of the square lies behind the camera.
+void EnsurePlaced(const ScoreSetup& q, float radius) {
+  if (!q.level->lazy()) return;
+  float x_lo = 1e30f, x_hi = -1e30f, y_lo = 1e30f, y_hi = -1e30f;
+  for (const float dx : {-radius, radius})
+    for (const float dy : {-radius, radius}) {
+      const float z = (q.h[6] * dx + q.h[7] * dy) + q.h[8];
+      if (!(z > 0)) {
+        q.level->EnsureAll();
+        return;
+      }
+      const float iz = 1.f / z;
+      const float ux = ((q.h[0] * dx + q.h[1] * dy) + q.h[2]) * iz, uy = ((q.h[3] * dx + q.h[4] * dy) + q.h[5]) * iz;
+      x_lo = std::min(x_lo, ux);
+      x_hi = std::max(x_hi, ux);
+      y_lo = std::min(y_lo, uy);
+      y_hi = std::max(y_hi, uy);
+    }
+  auto px = [](float v) { return int(std::clamp(v, -1e6f, 1e6f)); };
+  q.level->Ensure(px(std::floor(x_lo)) - 1, px(std::floor(y_lo)) - 1, px(std::ceil(x_hi)) + 1, px(std::ceil(y_hi)) + 1);
+}
+
 // ScoreAt at a placement already set up (PlacementSetup), which several views can share; with
 // AVX2 where the processor has it and `simd` is true.
 double ScoreWith(const SearchModels::FeatureColumns& features, ScoreSetup q, double min_score, double greediness, bool simd = true) {
   if (features.count == 0) return 0;
+  EnsurePlaced(q, features.radius);
   static const bool avx2 = __builtin_cpu_supports("avx2");
   SetTermination(&q, double(features.count), min_score, greediness);
   return simd && avx2 ? ScoreAvx2(features, q) : ScorePlain(features, q);
@@ -419,6 +448,7 @@ struct ResponseMaps {
 };
 
 ResponseMaps MakeResponseMaps(const GradientLevel& level, int margin) {
+  level.EnsureAll();  // a scan on level 0 reads all of it
   ResponseMaps r;
   r.margin = margin + (margin & 1);
   r.width = level.bins.cols;

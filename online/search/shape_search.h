@@ -97,6 +97,7 @@ class SearchModels {
   struct FeatureColumns {
     std::vector<float> dx, dy, nx, ny;
     std::size_t count = 0;  // the real ones
+    float radius = 0;       // the largest offset's length
   };
   static constexpr std::size_t kScoreLanes = 8;
   // The columns of `features`, whose offsets are `dx` and `dy` (one per feature).

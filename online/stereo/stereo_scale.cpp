@@ -187,6 +187,9 @@ DisparityEstimate NccDisparity(const Projected& p, const StereoFrame& f, double 
 
 StereoScale MeasureStereoScale(const std::vector<EdgePoint>& points, const Eigen::Isometry3d& left_pose, const StereoFrame& frame,
                                const CameraIntrinsics& k, double baseline_m, const StereoScaleOptions& o) {
+  // Rows of both frames are searched along the disparity range: their gradients in full.
+  frame.left.EnsureAll();
+  frame.right.EnsureAll();
   StereoScale out;
   Projected p;
   for (const auto& e : points) {

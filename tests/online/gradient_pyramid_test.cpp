@@ -4,7 +4,12 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
 #include <cmath>
+#include <cstring>
+#include <random>
 
 #include "common/error.h"
 #include "soft_step.h"
@@ -178,6 +183,79 @@ TEST(GradientPyramid, ColourTakesTheStrongestChannelOfOpenCvsSobelToTheBit) {
     }
   EXPECT_EQ(differing, 0);
   EXPECT_GT(strong, 2000);
+}
+
+// Whether two levels' images are equal, to the bit, in the pixels x0..x1, y0..y1 (and both have
+// a score_direction or neither).
+bool SamePixels(const GradientLevel& a, const GradientLevel& b, int x0, int y0, int x1, int y1) {
+  bool same = true;
+  for (int y = y0; y <= y1; ++y) {
+    const std::size_t n = std::size_t(x1 - x0 + 1);
+    same = same && std::memcmp(a.magnitude.ptr<float>(y) + x0, b.magnitude.ptr<float>(y) + x0, 4 * n) == 0;
+    same = same && std::memcmp(a.bins.ptr<uchar>(y) + x0, b.bins.ptr<uchar>(y) + x0, n) == 0;
+    same = same && std::memcmp(a.direction.ptr<float>(y) + 2 * x0, b.direction.ptr<float>(y) + 2 * x0, 8 * n) == 0;
+    if (a.score_direction.empty() || b.score_direction.empty()) {
+      same = same && a.score_direction.empty() == b.score_direction.empty();
+    } else {
+      same = same && std::memcmp(a.score_direction.ptr<float>(y) + 2 * x0, b.score_direction.ptr<float>(y) + 2 * x0, 8 * n) == 0;
+    }
+  }
+  return same;
+}
+
+TEST(GradientPyramid, LazyFinestLevelIsMadeWhereAskedToTheBitOfTheFullOne) {
+  // Noise in three channels (a gradient nearly everywhere), sizes that are no multiple of a tile.
+  cv::Mat img(203, 301, CV_8UC3);
+  cv::randu(img, cv::Scalar::all(0), cv::Scalar::all(256));
+  cv::GaussianBlur(img, img, {3, 3}, 0.8);
+  GradientPyramidOptions o;
+  o.levels = 3;
+  const auto full = BuildGradientPyramid(img, o);
+  o.lazy_finest = true;
+  const auto lazy = BuildGradientPyramid(img, o);
+  ASSERT_EQ(lazy.size(), full.size());
+  EXPECT_FALSE(full[0].lazy());
+  ASSERT_TRUE(lazy[0].lazy());
+  EXPECT_FALSE(lazy[1].lazy());  // only level 0
+  EXPECT_TRUE(SamePixels(full[1], lazy[1], 0, 0, full[1].bins.cols - 1, full[1].bins.rows - 1));
+  EXPECT_EQ(lazy[0].MadeShare(), 0.0);
+  EXPECT_EQ(full[0].MadeShare(), 1.0);
+  // A small region: made, a small share of the level; regions off the image make nothing.
+  lazy[0].Ensure(100, 50, 120, 60);
+  EXPECT_TRUE(SamePixels(full[0], lazy[0], 100, 50, 120, 60));
+  EXPECT_GT(lazy[0].MadeShare(), 0.0);
+  EXPECT_LT(lazy[0].MadeShare(), 0.1);
+  const double share = lazy[0].MadeShare();
+  lazy[0].Ensure(-50, -50, -1, -1);
+  lazy[0].Ensure(301, 0, 400, 300);
+  EXPECT_EQ(lazy[0].MadeShare(), share);
+  // Corners, half outside, and many overlapping regions from two threads at once.
+  lazy[0].Ensure(-10, -10, 5, 5);
+  lazy[0].Ensure(290, 190, 350, 250);
+  EXPECT_TRUE(SamePixels(full[0], lazy[0], 0, 0, 5, 5));
+  EXPECT_TRUE(SamePixels(full[0], lazy[0], 290, 190, 300, 202));
+  std::mt19937 rng(3);
+  std::vector<cv::Rect> regions;
+  for (int i = 0; i < 400; ++i) {
+    const int x = int(rng() % 301), y = int(rng() % 203);
+    regions.emplace_back(x, y, 1 + int(rng() % 70), 1 + int(rng() % 40));
+  }
+  {
+    tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
+    tbb::parallel_for(std::size_t(0), regions.size(), [&](std::size_t i) {
+      const cv::Rect& r = regions[i];
+      lazy[0].Ensure(r.x, r.y, r.x + r.width - 1, r.y + r.height - 1);
+    });
+  }
+  int wrong = 0;
+  for (const cv::Rect& r : regions) {
+    const cv::Rect in = r & cv::Rect(0, 0, 301, 203);
+    wrong += !SamePixels(full[0], lazy[0], in.x, in.y, in.x + in.width - 1, in.y + in.height - 1);
+  }
+  EXPECT_EQ(wrong, 0);
+  lazy[0].EnsureAll();
+  EXPECT_EQ(lazy[0].MadeShare(), 1.0);
+  EXPECT_TRUE(SamePixels(full[0], lazy[0], 0, 0, 300, 202));
 }
 
 }  // namespace

@@ -733,6 +733,86 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
     }
 }
 
+// A lazily made level with every pixel not yet made set to what no image gives (NaN gradients,
+// every bin): a read of one would show in the results.
+std::vector<GradientLevel> PoisonedLazyPyramid(const cv::Mat& frame, GradientPyramidOptions o) {
+  o.lazy_finest = true;
+  std::vector<GradientLevel> p = BuildGradientPyramid(frame, o);
+  cv::Mat magnitude = p[0].magnitude, direction = p[0].direction, score_direction = p[0].score_direction, bins = p[0].bins;  // headers of its pixels
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  magnitude.setTo(nan);
+  direction.setTo(cv::Scalar::all(nan));
+  score_direction.setTo(cv::Scalar::all(nan));
+  bins.setTo(255);
+  return p;
+}
+
+// On a lazily made full-resolution level (GradientPyramidOptions::lazy_finest), what the search
+// and the refinement read is made where they read it: the same scores, and the same kept pose
+// after the nearest views, turns and polish, to the bit, as on the level made in full, with a
+// part of the level made. Placements all over the image and partly off it too.
+TEST(MatchRefinement, OnALazilyMadeFinestLevelTheSameAsOnTheFullOne) {
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = models.models[0].levels.front();
+  const CameraIntrinsics& k = f.range.camera;
+  Rng rng(8);
+  for (std::size_t v : {finest.views.size() / 4, finest.views.size() / 2}) {
+    const Eigen::Isometry3d truth = finest.views[v].camera_from_object;
+    const cv::Mat frame = f.Frame(truth);
+    GradientPyramidOptions o;
+    o.levels = 1;
+    const auto full = BuildGradientPyramid(frame, o);
+    // The finest stored level's views (level 2) scaled onto level 0, each on a level of its own:
+    // every pixel a feature lands on is made, and the score is the full level's.
+    const double scale = std::ldexp(1.0, finest.level);
+    int compared = 0, unmade = 0;
+    for (std::size_t w = 0; w < finest.views.size(); w += 25) {
+      const double x = w % 2 ? rng.Uniform(-40, 680) : k.cx + rng.Uniform(-8, 8), y = w % 2 ? rng.Uniform(-40, 520) : k.cy + rng.Uniform(-8, 8);
+      const double r = rng.Uniform(-0.3, 0.3);
+      const auto& columns = finest.views[w].columns;
+      const auto one = PoisonedLazyPyramid(frame, o);
+      EXPECT_EQ(ScoreAt(columns, one[0], k, x, y, r, scale, 0, 0), ScoreAt(columns, full[0], k, x, y, r, scale, 0, 0)) << "view " << w << " at " << x << ", " << y;
+      Eigen::Matrix3d h;
+      h << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1;
+      h = h * PlacementRotation(k, x, y, r) * Eigen::Vector3d(scale / k.fx, scale / k.fy, 1.0).asDiagonal();
+      for (std::size_t i = 0; i < columns.count; ++i) {
+        const Eigen::Vector3d u = h * Eigen::Vector3d(columns.dx[i], columns.dy[i], 1);
+        const int px = int(std::lround(u.x() / u.z())), py = int(std::lround(u.y() / u.z()));
+        if (px >= 0 && py >= 0 && px < 640 && py < 480) unmade += !one[0].Made(px, py);
+      }
+      EXPECT_LT(one[0].MadeShare(), 0.5);
+      ++compared;
+    }
+    EXPECT_GT(compared, 40);
+    EXPECT_EQ(unmade, 0);
+    const Eigen::Vector3d centre = truth.inverse() * Eigen::Vector3d(0, 0, finest.views[v].distance_m);
+    const Eigen::Isometry3d start = TurnedPose(truth, centre, {ObjectTurn::Kind::kUp, 20 * M_PI / 180});
+    const auto fresh = PoisonedLazyPyramid(frame, o);
+    RefinedMatch a = RefinedFrom(models, full[0], k, start), b = RefinedFrom(models, fresh[0], k, start);
+    RefineKeptMatch(models, 0, full[0], k, &a, true);
+    RefineKeptMatch(models, 0, fresh[0], k, &b, true);
+    EXPECT_TRUE(a.pose.camera_from_object.matrix() == b.pose.camera_from_object.matrix()) << "view " << v;
+    EXPECT_EQ(a.pose.score, b.pose.score);
+    EXPECT_EQ(a.pose.place_score, b.pose.place_score);
+    EXPECT_EQ(a.view, b.view);
+    EXPECT_LT(AngleDeg(b.pose.camera_from_object, truth), 2.0) << "view " << v;
+    EXPECT_LT(fresh[0].MadeShare(), 0.7) << "view " << v;
+    // The polish's edge search, the last to read, reaches 3 px along the normals and a pixel
+    // beyond for its interpolation: all of that is made.
+    int unmade_read = 0;
+    for (const EdgePoint& p : b.points) {
+      const Eigen::Vector2d u = k.Project(b.pose.camera_from_object * p.point_m);
+      for (int dy = -4; dy <= 4; ++dy)
+        for (int dx = -4; dx <= 4; ++dx) {
+          const int px = int(std::floor(u.x())) + dx, py = int(std::floor(u.y())) + dy;
+          if (px >= 0 && py >= 0 && px < 640 && py < 480) unmade_read += !fresh[0].Made(px, py);
+        }
+    }
+    EXPECT_EQ(unmade_read, 0) << "view " << v;
+  }
+}
+
 // The turns' sideways reach follows the object's size in the image: a fifth of its radius (the
 // farthest edge point of the view from the centre, measured here on the projected points) in
 // steps of 4 px, from 12 to 24.
