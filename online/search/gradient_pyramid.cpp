@@ -2,6 +2,8 @@
 
 #include <opencv2/imgproc.hpp>
 #include <tbb/blocked_range.h>
+#include <tbb/global_control.h>
+#include <tbb/task_arena.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_group.h>
 
@@ -347,6 +349,31 @@ GradientLevel Gradients(const cv::Mat& image, float min_contrast, float score_co
   return level;
 }
 
+// cv::pyrDown of `image`, to the bit, in a band of rows per thread (OpenCV's runs on one thread
+// here): each band's output rows from its source rows and two more on either side (the 5 x 5
+// kernel's reach), so that the band's own borders are never read for the rows kept.
+cv::Mat PyrDown(const cv::Mat& image) {
+  const int threads = int(std::min<std::size_t>(std::size_t(tbb::this_task_arena::max_concurrency()),
+                                                 tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
+  const cv::Size size((image.cols + 1) / 2, (image.rows + 1) / 2);
+  cv::Mat out;
+  if (threads <= 1 || size.height < 32) {
+    cv::pyrDown(image, out, size);
+    return out;
+  }
+  out.create(size, image.type());
+  const int band_rows = (size.height + threads - 1) / threads;  // output rows
+  tbb::parallel_for(0, threads, [&](int b) {
+    const int r0 = std::min(size.height, b * band_rows), r1 = std::min(size.height, r0 + band_rows);
+    if (r0 == r1) return;
+    const int s0 = std::max(0, 2 * r0 - 2), s1 = std::min(image.rows, 2 * r1 + 2);  // s0 even: output row r is the band's r - s0 / 2
+    cv::Mat band;
+    cv::pyrDown(image.rowRange(s0, s1), band, cv::Size(size.width, (s1 - s0 + 1) / 2));
+    band.rowRange(r0 - s0 / 2, r1 - s0 / 2).copyTo(out.rowRange(r0, r1));
+  });
+  return out;
+}
+
 }  // namespace
 
 std::vector<GradientLevel> BuildGradientPyramid(const cv::Mat& image, const GradientPyramidOptions& options) {
@@ -362,9 +389,7 @@ std::vector<GradientLevel> BuildGradientPyramid(const cv::Mat& image, const Grad
   tbb::task_group finest;
   finest.run([&] { full = options.lazy_finest ? LazyGradients(image, options.min_contrast, options.score_contrast) : Gradients(image, options.min_contrast, options.score_contrast); });
   while (int(images.size()) < options.levels && images.back().cols / 2 >= 8 && images.back().rows / 2 >= 8) {
-    cv::Mat next;
-    cv::pyrDown(images.back(), next);
-    images.push_back(next);
+    images.push_back(PyrDown(images.back()));
   }
   std::vector<GradientLevel> out(images.size());
   tbb::parallel_for(std::size_t(1), images.size(), [&](std::size_t l) { out[l] = Gradients(images[l], options.min_contrast, -1); });

@@ -258,5 +258,34 @@ TEST(GradientPyramid, LazyFinestLevelIsMadeWhereAskedToTheBitOfTheFullOne) {
   EXPECT_TRUE(SamePixels(full[0], lazy[0], 0, 0, 300, 202));
 }
 
+TEST(GradientPyramid, CoarseLevelsAreOpenCvsPyrDownToTheBitOnAnyThreadCount) {
+  // The levels' images are made in bands of rows, one per thread: each level's gradients equal
+  // those of the image cv::pyrDown makes of the whole level above, odd sizes and grey too.
+  for (const cv::Size size : {cv::Size(640, 480), cv::Size(301, 203), cv::Size(131, 67)})
+    for (const int type : {CV_8UC3, CV_8UC1})
+      for (const int threads : {1, 2}) {
+        cv::Mat img(size, type);
+        cv::randu(img, cv::Scalar::all(0), cv::Scalar::all(256));
+        cv::GaussianBlur(img, img, {3, 3}, 0.8);
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+        GradientPyramidOptions o;
+        o.levels = 4;
+        const auto pyramid = BuildGradientPyramid(img, o);
+        ASSERT_GE(pyramid.size(), 3u);
+        cv::Mat above = img;
+        for (std::size_t l = 1; l < pyramid.size(); ++l) {
+          cv::Mat down;
+          cv::pyrDown(above, down);
+          GradientPyramidOptions one;
+          one.levels = 1;
+          GradientLevel expected = BuildGradientPyramid(down, one)[0];
+          expected.score_direction = cv::Mat();  // a level 0's own; the coarse levels have none
+          ASSERT_EQ(pyramid[l].bins.size(), down.size());
+          EXPECT_TRUE(SamePixels(pyramid[l], expected, 0, 0, down.cols - 1, down.rows - 1)) << size << " type " << type << " threads " << threads << " level " << l;
+          above = down;
+        }
+      }
+}
+
 }  // namespace
 }  // namespace protofind
