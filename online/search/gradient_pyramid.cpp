@@ -183,7 +183,8 @@ __attribute__((target_clones("avx2", "default"))) void TileRows(const uchar* con
 }
 
 // A lazy level's tiles: 64 columns (a cache line of bins) by 16 rows; a level made in full goes
-// in bands of 16 whole rows (the rows' long runs of memory are made at two thirds of the time).
+// in bands of 16 whole rows (made in long runs of memory, a 640 x 480 level takes 0.68 ms on one
+// thread, in 64-column tiles 1.1-1.2 ms).
 constexpr int kLazyTileCols = 64, kTileRows = 16;
 
 }  // namespace
@@ -315,14 +316,14 @@ void GradientLevel::Ensure(int x_lo, int y_lo, int x_hi, int y_hi) const {
 }
 
 void GradientLevel::EnsureAll() const {
-  if (tiles) tiles->EnsureAll();
+  if (lazy()) tiles->EnsureAll();
 }
 
-double GradientLevel::MadeShare() const { return tiles ? tiles->MadeShare() : 1.0; }
+double GradientLevel::MadeShare() const { return lazy() ? tiles->MadeShare() : 1.0; }
 
 bool GradientLevel::Made(int x, int y) const {
   if (x < 0 || y < 0 || x >= bins.cols || y >= bins.rows) return false;
-  return tiles ? tiles->Made(x, y) : true;
+  return lazy() ? tiles->Made(x, y) : true;
 }
 
 namespace {
