@@ -207,6 +207,16 @@ namespace {
 // Of a round's turns, the ones refined (best sideways fit first). With the tilts and distance
 // steps (32 turns a round), 4, 6, 8 and 12 gave 3.02, 3.09, 3.15 and 3.17 as the sum of recall
 // on the four 90-frame hidden sets; 8 costs 1.1 ms a frame more than 4 on the bench_match frames.
+// The fit ranks the turns poorly: of the fresh seed-31 hidden sets' frames with a mug turned
+// about its up axis, in 60% the true pose refined from the truth would replace the one reported,
+// and the one turn towards it alone finds it in half of those. 12 / 20 / 32 refined: recall summed
+// over the four sets 3.590 / 3.620 / 3.636 against 3.584 (false positives 35.0 -> 31.6 with 32),
+// but 32 take the kept refinement on bench_match 2.2 -> 9.8 ms; all 32 only while the pose scores
+// under 0.75: both fresh seeds 7.251 -> 7.300 with bench_match unchanged, but the hidden YCB mug's
+// frames 52% slower (its poses score under that most of the time) and the mugs no better. Ranking
+// by a brief refinement instead of the fit (4 iterations on kTurnFitPoints), finer turns (every
+// 4 degrees), a spread of angles among the refined, the best of 4 or 8 tries instead of the first
+// that wins, kTurnRefinePoints 120 or 480: all 3.57-3.59.
 constexpr std::size_t kTurnsRefined = 8;
 constexpr std::size_t kTurnRefinePoints = 240;  // the even subset a round's best-fitting turns are refined and compared on
 // The points a turn is placed sideways with (an even subset; refined on kTurnRefinePoints). On the
