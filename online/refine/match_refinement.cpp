@@ -217,7 +217,8 @@ namespace {
 // by a brief refinement instead of the fit (4 iterations on kTurnFitPoints), finer turns (every
 // 4 degrees), a spread of angles among the refined, the best of 4 or 8 tries instead of the first
 // that wins, kTurnRefinePoints 120 or 480: all 3.57-3.59; the refined turns in 6 or 4 iterations
-// (8, 12 or 16 of them): 3.54-3.58.
+// (8, 12 or 16 of them): 3.54-3.58; ranked by the fit of only the points a turn puts where the
+// pose as it is has none (within 2 px), alone or averaged with the fit: 3.52 / 3.56.
 constexpr std::size_t kTurnsRefined = 8;
 constexpr std::size_t kTurnRefinePoints = 240;  // the even subset a round's best-fitting turns are refined and compared on
 // The points a turn is placed sideways with (an even subset; refined on kTurnRefinePoints). On the
