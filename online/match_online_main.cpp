@@ -317,11 +317,7 @@ int Run(const Options& o) {
   }
   // The pyramid every frame needs: down to the coarsest level any pack stores. And each pack's
   // first model in the numbering of obj_ids.
-  GradientPyramidOptions gp;
-  gp.levels = 1;
-  gp.min_contrast = o.search.min_contrast;
-  gp.score_contrast = o.score_contrast;
-  gp.lazy_finest = true;
+  GradientPyramidOptions gp = PyramidOptionsForMatching(1, o.search.min_contrast, o.score_contrast);
   std::vector<int> first_model;
   std::map<int, std::string> model_labels;  // global model index -> query label
   std::vector<std::string> model_names;

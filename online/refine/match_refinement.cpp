@@ -546,6 +546,15 @@ SearchOptions SearchOptionsForRefinement(const SearchOptions& options) {
   return so;
 }
 
+GradientPyramidOptions PyramidOptionsForMatching(int levels, float min_contrast, float score_contrast) {
+  GradientPyramidOptions o;
+  o.levels = levels;
+  o.min_contrast = min_contrast;
+  o.score_contrast = score_contrast;
+  o.lazy_finest = true;
+  return o;
+}
+
 const std::vector<ObjectTurn>& KeptMatchTurns() {
   static const std::vector<ObjectTurn> turns = [] {
     std::vector<ObjectTurn> t;

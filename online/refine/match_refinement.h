@@ -175,6 +175,10 @@ std::vector<std::size_t> ChooseDetections(const std::function<const Match&(std::
 // applied after refinement (with `options`' own max_overlap and num_matches).
 constexpr int kSearchMatchesPerMatch = 16;
 SearchOptions SearchOptionsForRefinement(const SearchOptions& options);
+// The gradient pyramid match-online (and bench_match) build of a frame: `levels` deep, the search's
+// min_contrast, the refined score's score_contrast, the full-resolution level made where it is read
+// (GradientPyramidOptions::lazy_finest).
+GradientPyramidOptions PyramidOptionsForMatching(int levels, float min_contrast, float score_contrast = kDefaultScoreContrast);
 
 // What a detection that match-online keeps goes through after RefineMatch (bench_match times the
 // same): refined on all its points if it was on a subset, RefineFromNearestViews, then with

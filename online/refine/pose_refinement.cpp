@@ -87,14 +87,10 @@ class EdgeImage {
   int w_, h_;
 };
 
-// Pixel bounds (inclusive) of a part of a lazily made level (GradientLevel::Ensure).
-struct PixelBox {
-  int x_lo = 0, y_lo = 0, x_hi = -1, y_hi = -1;
-};
-
-// The pixels within `margin` of the points `projected` holds (the first `count`; those not ok
-// are left out); empty when none is.
-PixelBox BoxAround(const ProjectedEdges& projected, std::size_t count, int margin) {
+// For a lazily made level: its pixels within `margin` of the points `projected` holds (the first
+// `count`; those not ok are left out).
+void EnsureAround(const GradientLevel& level, const ProjectedEdges& projected, std::size_t count, int margin) {
+  if (!level.lazy()) return;
   constexpr double kFar = 1e9;
   double x_lo = kFar, x_hi = -kFar, y_lo = kFar, y_hi = -kFar;
   for (std::size_t i = 0; i < count; ++i) {
@@ -104,13 +100,7 @@ PixelBox BoxAround(const ProjectedEdges& projected, std::size_t count, int margi
     y_lo = std::min(y_lo, ok ? projected.uy[i] : kFar);
     y_hi = std::max(y_hi, ok ? projected.uy[i] : -kFar);
   }
-  if (x_lo > x_hi) return {};
-  auto px = [](double v) { return int(std::clamp(v, -1e6, 1e6)); };
-  return {px(std::floor(x_lo)) - margin, px(std::floor(y_lo)) - margin, px(std::ceil(x_hi)) + margin, px(std::ceil(y_hi)) + margin};
-}
-
-void EnsureBox(const GradientLevel& level, const PixelBox& box) {
-  if (box.x_lo <= box.x_hi) level.Ensure(box.x_lo, box.y_lo, box.x_hi, box.y_hi);
+  level.EnsureCovering(x_lo, y_lo, x_hi, y_hi, margin);
 }
 
 // One iteration's normal equations over a run of points.
@@ -309,7 +299,7 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
       const std::size_t begin = block * kBlock, count = std::min(kBlock, prepared.size() - begin);
       ProjectedEdges projected;
       ProjectEdges(k, pose, prepared, begin, count, &projected);
-      if (level.lazy()) EnsureBox(level, BoxAround(projected, count, r + 3));  // the edge search's reach, one more pixel, and the interpolation's
+      EnsureAround(level, projected, count, r + 3);  // the edge search's reach, one more pixel, and the interpolation's
       for (std::size_t i = 0; i < count; ++i) {
         if (!projected.ok[i]) continue;
         const Eigen::Vector2d u(projected.ux[i], projected.uy[i]), n(projected.nx[i], projected.ny[i]);
@@ -434,7 +424,7 @@ RefinedPose RefinePose(const std::vector<EdgePoint>& points, const GradientLevel
   for (std::size_t begin = 0; begin < prepared.size(); begin += kBlock) {
     const std::size_t count = std::min(kBlock, prepared.size() - begin);
     ProjectEdges(k, pose, prepared, begin, count, &projected);
-    if (level.lazy()) EnsureBox(level, BoxAround(projected, count, 1));
+    EnsureAround(level, projected, count, 1);
     for (std::size_t i = 0; i < count; ++i) {
       if (!projected.ok[i]) continue;
       double agreement, place;

@@ -315,6 +315,15 @@ void GradientLevel::Ensure(int x_lo, int y_lo, int x_hi, int y_hi) const {
   if (lazy()) tiles->Ensure(x_lo, y_lo, x_hi, y_hi);
 }
 
+void GradientLevel::EnsureCovering(double x_lo, double y_lo, double x_hi, double y_hi, int margin) const {
+  if (!lazy() || !(x_lo <= x_hi && y_lo <= y_hi)) return;
+  // Rounded outwards (a point rounds to the pixel nearest it: within half a pixel), held inside
+  // int's range for points far off the image.
+  auto lo = [](double v) { return int(std::clamp(std::floor(v), -1e6, 1e6)); };
+  auto hi = [](double v) { return int(std::clamp(std::ceil(v), -1e6, 1e6)); };
+  Ensure(lo(x_lo) - margin, lo(y_lo) - margin, hi(x_hi) + margin, hi(y_hi) + margin);
+}
+
 void GradientLevel::EnsureAll() const {
   if (lazy()) tiles->EnsureAll();
 }

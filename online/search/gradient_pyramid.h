@@ -59,6 +59,8 @@ struct GradientLevel {
   // thread; each tile is made once, the same values whichever thread makes it). For a level made
   // in full, both are no-ops.
   void Ensure(int x_lo, int y_lo, int x_hi, int y_hi) const;  // the pixels x_lo..x_hi, y_lo..y_hi (inclusive, clipped to the image)
+  // The pixels nearest to any point of [x_lo, x_hi] x [y_lo, y_hi] and `margin` more on each side.
+  void EnsureCovering(double x_lo, double y_lo, double x_hi, double y_hi, int margin) const;
   void EnsureAll() const;
   double MadeShare() const;  // of the level's tiles (by pixels, nearly), made so far; 1 for a level made in full
   bool Made(int x, int y) const;  // whether the pixel is made (false off the image)

@@ -137,11 +137,7 @@ int main(int argc, char** argv) {
       SearchOptions o;
       int levels = models.models[0].levels.back().level + 1;
       auto t = std::chrono::steady_clock::now();
-      GradientPyramidOptions gp;  // as match-online makes it
-      gp.levels = levels;
-      gp.min_contrast = o.min_contrast;
-      gp.lazy_finest = true;
-      const auto pyramid = BuildGradientPyramid(f.image, gp);
+      const auto pyramid = BuildGradientPyramid(f.image, PyramidOptionsForMatching(levels, o.min_contrast));
       stages->pyramid += Seconds(t);
       o.num_matches = 1;
       double best = -1;

@@ -94,11 +94,11 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
           const float* f = &pl.features[6 * (pl.feature_offsets[v] + j)];
           dx[j] = float(f[0] - k.cx);
           dy[j] = float(f[1] - k.cy);
-          view.radius_px = std::max(view.radius_px, std::hypot(dx[j], dy[j]));
           view.features.push_back({f[2], Eigen::Vector3f(f[3], f[4], f[5])});
         }
         // An even subset for the position search while tracking (all features score the result).
         view.columns = Columns(dx, dy, view.features);
+        view.radius_px = view.columns.radius;
         if (n > kSparseFeatures) view.sparse = EvenColumns(view.columns, kSparseFeatures);
       });
       m.levels.push_back(std::move(l));
@@ -191,6 +191,7 @@ struct ScoreSetup {
   float h[9];       // row-major
   float c, s;       // cos and sin of the roll
   const GradientLevel* level;
+  float made_radius = 0;  // a lazy level's pixels made already for features this far from the centre (EnsurePlaced)
   const float* direction;
   std::size_t stride;  // floats per row of the direction image
   int w, h_px;
@@ -326,7 +327,7 @@ __attribute__((target("avx2"))) double ScoreAvx2(const SearchModels::FeatureColu
 // the centre land on under the placement `q`: the square of that half-width through its
 // homography (lines stay lines), or all of them if part of the square lies behind the camera.
 void EnsurePlaced(const ScoreSetup& q, float radius) {
-  if (!q.level->lazy()) return;
+  if (!q.level->lazy() || radius <= q.made_radius) return;
   float x_lo = 1e30f, x_hi = -1e30f, y_lo = 1e30f, y_hi = -1e30f;
   for (const float dx : {-radius, radius})
     for (const float dy : {-radius, radius}) {
@@ -342,8 +343,7 @@ void EnsurePlaced(const ScoreSetup& q, float radius) {
       y_lo = std::min(y_lo, uy);
       y_hi = std::max(y_hi, uy);
     }
-  auto px = [](float v) { return int(std::clamp(v, -1e6f, 1e6f)); };
-  q.level->Ensure(px(std::floor(x_lo)) - 1, px(std::floor(y_lo)) - 1, px(std::ceil(x_hi)) + 1, px(std::ceil(y_hi)) + 1);
+  q.level->EnsureCovering(x_lo, y_lo, x_hi, y_hi, 1);
 }
 
 // ScoreAt at a placement already set up (PlacementSetup), which several views can share; with
@@ -612,9 +612,17 @@ std::vector<Candidate> PlaceViews(const SearchModels::Level& top, const std::vec
   const double need = std::max(bar, floor);
   // The four pixels' placements set up once for all the views (with the teapot's 2,111
   // top-level views, setting them up for each view took 6 ms of a frame's search).
+  // On a lazy level, the pixels every view may read made once for the four.
+  float radius = 0;
+  for (const auto& view : top.views) radius = std::max(radius, view.columns.radius);
   ScoreSetup pixels[4];
   for (int ey = 0; ey <= 1; ++ey)
-    for (int ex = 0; ex <= 1; ++ex) pixels[2 * ey + ex] = PlacementSetup(fine, k_fine, 2 * at.x + ex, 2 * at.y + ey, at.r, 2.0);
+    for (int ex = 0; ex <= 1; ++ex) {
+      ScoreSetup& q = pixels[2 * ey + ex];
+      q = PlacementSetup(fine, k_fine, 2 * at.x + ex, 2 * at.y + ey, at.r, 2.0);
+      EnsurePlaced(q, radius);
+      q.made_radius = radius;
+    }
   for (std::size_t vi = 0; vi < top.views.size(); ++vi) {
     const auto& view = top.views[vi];
     if (view.features.empty() || (allowed && !(*allowed)[vi])) continue;

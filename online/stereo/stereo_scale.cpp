@@ -187,9 +187,6 @@ DisparityEstimate NccDisparity(const Projected& p, const StereoFrame& f, double 
 
 StereoScale MeasureStereoScale(const std::vector<EdgePoint>& points, const Eigen::Isometry3d& left_pose, const StereoFrame& frame,
                                const CameraIntrinsics& k, double baseline_m, const StereoScaleOptions& o) {
-  // Rows of both frames are searched along the disparity range: their gradients in full.
-  frame.left.EnsureAll();
-  frame.right.EnsureAll();
   StereoScale out;
   Projected p;
   for (const auto& e : points) {
@@ -209,6 +206,18 @@ StereoScale MeasureStereoScale(const std::vector<EdgePoint>& points, const Eigen
   p.z_max = *std::max_element(p.z.begin(), p.z.end());
   const double fb = k.fx * baseline_m;
   const double d_lo = fb / (p.z_mean * o.scale_max), d_hi = fb / (p.z_mean * o.scale_min);
+  // What EdgeDisparity reads of lazily made levels: the left frame at the points, the right one
+  // along their rows over the disparity range (each point's shift d z_mean / z), and the edge
+  // columns' reach (3 px) about both, twice on the right (its edge is sought about the left one's).
+  double x_lo = p.uv[0].x(), x_hi = x_lo, y_lo = p.uv[0].y(), y_hi = y_lo;
+  for (const auto& u : p.uv) {
+    x_lo = std::min(x_lo, u.x());
+    x_hi = std::max(x_hi, u.x());
+    y_lo = std::min(y_lo, u.y());
+    y_hi = std::max(y_hi, u.y());
+  }
+  frame.left.EnsureCovering(x_lo, y_lo, x_hi, y_hi, 4);
+  frame.right.EnsureCovering(x_lo - d_hi * p.z_mean / p.z_min, y_lo, x_hi - d_lo * p.z_mean / p.z_max, y_hi, 7);
   out.edges = EdgeDisparity(p, frame, d_lo, d_hi, o, &out.score);
   out.ncc = NccDisparity(p, frame, d_lo, d_hi, o);
   const DisparityEstimate* use = nullptr;

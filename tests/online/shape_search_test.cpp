@@ -22,6 +22,7 @@
 #include "offline/database/kitchen.h"
 #include "offline/scenes/scene_renderer.h"
 #include "offline/views/build_views.h"
+#include "poisoned_level.h"
 #include "soft_step.h"
 #include "test_util.h"
 
@@ -733,20 +734,6 @@ TEST(MatchRefinement, TurnsAboutTheUpAxisFindTheTurnALocalRefinementMisses) {
     }
 }
 
-// A lazily made level with every pixel not yet made set to what no image gives (NaN gradients,
-// every bin): a read of one would show in the results.
-std::vector<GradientLevel> PoisonedLazyPyramid(const cv::Mat& frame, GradientPyramidOptions o) {
-  o.lazy_finest = true;
-  std::vector<GradientLevel> p = BuildGradientPyramid(frame, o);
-  cv::Mat magnitude = p[0].magnitude, direction = p[0].direction, score_direction = p[0].score_direction, bins = p[0].bins;  // headers of its pixels
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  magnitude.setTo(nan);
-  direction.setTo(cv::Scalar::all(nan));
-  score_direction.setTo(cv::Scalar::all(nan));
-  bins.setTo(255);
-  return p;
-}
-
 // On a lazily made full-resolution level (GradientPyramidOptions::lazy_finest), what the search
 // and the refinement read is made where they read it: the same scores, and the same kept pose
 // after the nearest views, turns and polish, to the bit, as on the level made in full, with a
@@ -771,7 +758,7 @@ TEST(MatchRefinement, OnALazilyMadeFinestLevelTheSameAsOnTheFullOne) {
       const double x = w % 2 ? rng.Uniform(-40, 680) : k.cx + rng.Uniform(-8, 8), y = w % 2 ? rng.Uniform(-40, 520) : k.cy + rng.Uniform(-8, 8);
       const double r = rng.Uniform(-0.3, 0.3);
       const auto& columns = finest.views[w].columns;
-      const auto one = PoisonedLazyPyramid(frame, o);
+      const auto one = testing::PoisonedLazyPyramid(frame, o);
       EXPECT_EQ(ScoreAt(columns, one[0], k, x, y, r, scale, 0, 0), ScoreAt(columns, full[0], k, x, y, r, scale, 0, 0)) << "view " << w << " at " << x << ", " << y;
       Eigen::Matrix3d h;
       h << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1;
@@ -788,7 +775,7 @@ TEST(MatchRefinement, OnALazilyMadeFinestLevelTheSameAsOnTheFullOne) {
     EXPECT_EQ(unmade, 0);
     const Eigen::Vector3d centre = truth.inverse() * Eigen::Vector3d(0, 0, finest.views[v].distance_m);
     const Eigen::Isometry3d start = TurnedPose(truth, centre, {ObjectTurn::Kind::kUp, 20 * M_PI / 180});
-    const auto fresh = PoisonedLazyPyramid(frame, o);
+    const auto fresh = testing::PoisonedLazyPyramid(frame, o);
     RefinedMatch a = RefinedFrom(models, full[0], k, start), b = RefinedFrom(models, fresh[0], k, start);
     RefineKeptMatch(models, 0, full[0], k, &a, true);
     RefineKeptMatch(models, 0, fresh[0], k, &b, true);
