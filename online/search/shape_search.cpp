@@ -599,6 +599,36 @@ bool SamePlace(const Candidate& a, const Candidate& b, float view_radius_px) {
   return dx * dx + dy * dy < r * r;
 }
 
+// Per pixel of a w x h image, how many of the candidates added lie at its place (SamePlace, with
+// the added one's view radius): the count SamePlace would give a candidate at that whole pixel,
+// read in one look-up. Candidates elsewhere (off the image, or off whole pixels) are not counted.
+class PlaceCounts {
+ public:
+  PlaceCounts(int w, int h) : w_(std::max(0, w)), h_(std::max(0, h)), count_(std::size_t(w_) * std::size_t(h_), 0) {}
+  // The count at c's pixel, or -1 where c is not on one.
+  int At(const Candidate& c) const {
+    if (!OnPixel(c)) return -1;
+    return count_[std::size_t(c.y) * std::size_t(w_) + std::size_t(c.x)];
+  }
+  void Add(const Candidate& k, float view_radius_px) {
+    const double r = PlaceRadius(view_radius_px);
+    const int x0 = std::max(0, int(std::floor(k.x - r))), x1 = std::min(w_ - 1, int(std::ceil(k.x + r)));
+    const int y0 = std::max(0, int(std::floor(k.y - r))), y1 = std::min(h_ - 1, int(std::ceil(k.y + r)));
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) {
+        const Candidate at{0, 0, double(x), double(y), 0};
+        count_[std::size_t(y) * std::size_t(w_) + std::size_t(x)] += SamePlace(at, k, view_radius_px);
+      }
+  }
+
+ private:
+  bool OnPixel(const Candidate& c) const {
+    return c.x >= 0 && c.y >= 0 && c.x < w_ && c.y < h_ && c.x == std::floor(c.x) && c.y == std::floor(c.y);
+  }
+  int w_, h_;
+  std::vector<int> count_;
+};
+
 // At the place of `at` (top-level pixels, its rotation), every top-level view (those `allowed`,
 // when given) scored exactly as the samples are: its features scaled by 2 on the next finer level
 // `fine`, best of the four pixels the place covers there. Returns the kPlaceViews best that score
@@ -945,11 +975,15 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     // Then, with `more_places`, the best candidate of each of up to that many places not yet
     // represented (a place whose candidates are few and weak at the top level, an object partly
     // hidden, would otherwise lose to a few textured places that fill the quota).
+    // How many kept ones are at a candidate's place is counted per pixel as they are kept
+    // (PlaceCounts; a candidate off whole pixels is compared with those in the cells around it).
     auto select = [&](auto& sorted, int per_place, int count, int more_places) {  // sorted: best first
       std::vector<Candidate> kept;
       std::vector<std::vector<int>> grid(std::size_t(gw * gh));
+      PlaceCounts counts(w, h);
       auto cell_of = [&](const Candidate& c) { return std::pair{std::clamp(int(c.x / cell), 0, gw - 1), std::clamp(int(c.y / cell), 0, gh - 1)}; };
       auto near_kept = [&](const Candidate& c, int enough) {
+        if (const int n = counts.At(c); n >= 0) return n;
         const auto [gx, gy] = cell_of(c);
         int near = 0;
         for (int cy = std::max(0, gy - 1); cy <= std::min(gh - 1, gy + 1) && near < enough; ++cy)
@@ -963,6 +997,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       auto keep = [&](const Candidate& c) {
         const auto [gx, gy] = cell_of(c);
         grid[std::size_t(gy * gw + gx)].push_back(int(kept.size()));
+        counts.Add(c, top.views[std::size_t(c.view)].radius_px);
         kept.push_back(c);
       };
       for (std::size_t i = 0; i < sorted.size() && int(kept.size()) < count; ++i) {
