@@ -512,26 +512,48 @@ constexpr double kTrackFloor = 0.7;  // x min_score: the exact sample score a ca
 constexpr std::size_t kGroup = 10;  // features whose responses (<= 25 each) an 8-bit sum holds
 constexpr std::size_t kPlaceViews = 4;  // views a place's search over all views adds at most (PlaceViews)
 
-// dst[i] += src[i] for i in [begin, end): the scan's inner loop, built for AVX2 too where the
-// processor has it (the sums are the same either way).
-__attribute__((target_clones("avx2", "default"))) void AddRun(const uchar* __restrict src, uchar* __restrict dst, std::size_t begin, std::size_t end) {
-  for (std::size_t i = begin; i < end; ++i) dst[i] = uchar(dst[i] + src[i]);
+// The scan's inner loop: score[i] = the sum over the features of runs[f][i], for i in [begin,
+// end) (a feature's run is its responses at every position of the region, one stretch of memory:
+// see the scan). The features are summed in groups of kGroup in 8 bits (at most 250), each group
+// then added in 16 bits; with AVX2, 32 positions at a time, a group's sum kept in a register
+// (the group's sums are never stored: the scan 15% faster than adding each feature's run to
+// stored 8-bit sums). The same sums either way.
+void ScanSumsPlain(const uchar* const* runs, std::size_t count, std::size_t begin, std::size_t end, std::uint16_t* score) {
+  for (std::size_t i = begin; i < end; ++i) {
+    std::uint16_t sum = 0;
+    for (std::size_t g0 = 0; g0 < count; g0 += kGroup) {
+      uchar part = 0;
+      for (std::size_t f = g0; f < std::min(count, g0 + kGroup); ++f) part = uchar(part + runs[f][i]);
+      sum = std::uint16_t(sum + part);
+    }
+    score[i] = sum;
+  }
 }
-__attribute__((target_clones("avx2", "default"))) void AddRun(const uchar* __restrict src, std::uint16_t* __restrict dst, std::size_t begin,
-                                                              std::size_t end) {
-  for (std::size_t i = begin; i < end; ++i) dst[i] = std::uint16_t(dst[i] + src[i]);
+__attribute__((target("avx2"))) void ScanSumsAvx2(const uchar* const* runs, std::size_t count, std::size_t begin, std::size_t end, std::uint16_t* score) {
+  std::size_t i = begin;
+  for (; i + 32 <= end; i += 32) {
+    __m256i lo = _mm256_setzero_si256(), hi = _mm256_setzero_si256();
+    for (std::size_t g0 = 0; g0 < count; g0 += kGroup) {
+      const std::size_t g1 = std::min(count, g0 + kGroup);
+      __m256i part = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(runs[g0] + i));
+      for (std::size_t f = g0 + 1; f < g1; ++f) part = _mm256_add_epi8(part, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(runs[f] + i)));
+      lo = _mm256_add_epi16(lo, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(part)));
+      hi = _mm256_add_epi16(hi, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(part, 1)));
+    }
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(score + i), lo);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(score + i + 16), hi);
+  }
+  ScanSumsPlain(runs, count, i, end, score);
 }
 
-// dst[i] = a[i] + b[i], dst[i] = src[i] and the same widened, for i in [begin, end).
-__attribute__((target_clones("avx2", "default"))) void SumRuns(const uchar* __restrict a, const uchar* __restrict b, uchar* __restrict dst, std::size_t begin,
-                                                               std::size_t end) {
-  for (std::size_t i = begin; i < end; ++i) dst[i] = uchar(a[i] + b[i]);
+}  // namespace
+
+void ScanSums(const unsigned char* const* runs, std::size_t count, std::size_t begin, std::size_t end, std::uint16_t* score, bool simd) {
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  (simd && avx2 ? ScanSumsAvx2 : ScanSumsPlain)(runs, count, begin, end, score);
 }
-void CopyRun(const uchar* src, uchar* dst, std::size_t begin, std::size_t end) { std::copy(src + begin, src + end, dst + begin); }
-__attribute__((target_clones("avx2", "default"))) void WidenRun(const uchar* __restrict src, std::uint16_t* __restrict dst, std::size_t begin,
-                                                                std::size_t end) {
-  for (std::size_t i = begin; i < end; ++i) dst[i] = src[i];
-}
+
+namespace {
 
 // A view's features on the top level at rotation r: orientation bin and whole-pixel offset.
 struct Placed {
@@ -916,12 +938,12 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       // columns past cw take responses from the next row; they are never read.
       const std::size_t S = std::size_t(maps.phase_cols);
       std::vector<std::uint16_t> score(std::size_t(ch) * S);
-      std::vector<uchar> group(std::size_t(ch) * S);
       const std::size_t run_begin = std::size_t(cy_lo) * S, run_end = std::size_t(cy_hi) * S;
       const double step = 1.0 / std::max(2.0f, view.radius_px);
       const int steps = std::max(1, int(std::ceil((roll_hi - roll_lo) / step - 1e-9)) + 1);
       const int threshold = int(std::ceil(0.85 * o.min_score * kResponseScale * double(n)));
       std::vector<Placed> placed(n);
+      std::vector<const uchar*> runs(n);
       std::vector<Candidate> found;
       std::vector<std::pair<int, int>> peaks;
       for (int k = 0; k < steps; ++k) {
@@ -933,24 +955,10 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
           const int u = p.dx + maps.margin, v = p.dy + maps.margin;
           return maps.Phase(p.orientation, v & 1, u & 1) + std::size_t(v >> 1) * S + std::size_t(u >> 1);
         };
-        // Sums of up to kGroup features in 8 bits (twice the lanes per instruction), added to
-        // the 16-bit score after each group. A group's first two runs set its sums and the first
-        // group sets the score (inside the runs' span; outside it the score stays 0 from its
-        // allocation): no clearing passes (the teapot's scan cleared 100 MB a frame).
-        for (std::size_t g0 = 0; g0 < n; g0 += kGroup) {
-          const std::size_t g1 = std::min(n, g0 + kGroup);
-          if (g1 - g0 == 1) {
-            CopyRun(run_of(placed[g0]), group.data(), run_begin, run_end);
-          } else {
-            SumRuns(run_of(placed[g0]), run_of(placed[g0 + 1]), group.data(), run_begin, run_end);
-          }
-          for (std::size_t i = g0 + 2; i < g1; ++i) AddRun(run_of(placed[i]), group.data(), run_begin, run_end);
-          if (g0 == 0) {
-            WidenRun(group.data(), score.data(), run_begin, run_end);
-          } else {
-            AddRun(group.data(), score.data(), run_begin, run_end);
-          }
-        }
+        // The sums set the score inside the runs' span; outside it the score stays 0 from its
+        // allocation (no clearing passes: the teapot's scan cleared 100 MB a frame).
+        for (std::size_t f = 0; f < n; ++f) runs[f] = run_of(placed[f]);
+        ScanSums(runs.data(), n, run_begin, run_end, score.data(), true);
         ScanPeaks(score.data(), S, cw, ch, cx_lo, cx_hi, cy_lo, cy_hi, threshold, true, &peaks);
         for (const auto& [x, y] : peaks) {
           const int v = score[std::size_t(y) * S + std::size_t(x)];

@@ -191,6 +191,11 @@ double ScoreAt(const SearchModels::FeatureColumns& features, const GradientLevel
 double ScoreAtWithoutSimd(const SearchModels::FeatureColumns& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y,
                           double r, double scale, double min_score, double greediness);
 
+// The top-level scan's sums: score[i] = the sum of runs[f][i] over the `count` features, for i in
+// [begin, end); each response at most 25 (kResponseScale), and count at most 2,600 (16 bits).
+// With `simd`, 32 positions at a time with AVX2 where the processor has it (the same sums).
+void ScanSums(const unsigned char* const* runs, std::size_t count, std::size_t begin, std::size_t end, std::uint16_t* score, bool simd);
+
 // The top-level scan's peaks in an image of scores (`cols` x `rows`, rows `stride` apart): each
 // position of [x_lo, x_hi) x [y_lo, y_hi) scoring at least `threshold` that no neighbour inside
 // the image beats (an equal one before it in raster order beats it), in raster order into *out.

@@ -313,6 +313,34 @@ Eigen::Isometry3d ViewAt(const ViewPack& pack, std::size_t v, double x, double y
   return turn * view;
 }
 
+// The scan's sums 32 positions at a time are the plain loop's and the definition's, for feature
+// counts on and off the 8-bit groups' size and ranges on and off the 32 positions' steps.
+TEST(ShapeSearch, ScanSumsThirtyTwoAtATimeAreThePlainLoopsAndTheDefinitions) {
+  Rng rng(23);
+  std::size_t checked = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const std::size_t count = 1 + rng.Below(trial % 4 == 0 ? 2600 : 120), length = 1 + rng.Below(400);
+    std::vector<std::vector<unsigned char>> responses(count, std::vector<unsigned char>(length));
+    for (auto& r : responses)
+      for (auto& v : r) v = static_cast<unsigned char>(rng.Below(26));
+    std::vector<const unsigned char*> runs;
+    for (const auto& r : responses) runs.push_back(r.data());
+    const std::size_t begin = rng.Below(length), end = begin + rng.Below(length - begin + 1);
+    std::vector<std::uint16_t> simd(length, 7), plain(length, 7);
+    ScanSums(runs.data(), count, begin, end, simd.data(), true);
+    ScanSums(runs.data(), count, begin, end, plain.data(), false);
+    for (std::size_t i = 0; i < length; ++i) {
+      std::uint32_t sum = 0;
+      for (const auto& r : responses) sum += r[i];
+      const std::uint16_t wanted = i >= begin && i < end ? std::uint16_t(sum) : 7;  // outside the range: untouched
+      ASSERT_EQ(simd[i], wanted) << "trial " << trial << " at " << i;
+      ASSERT_EQ(plain[i], wanted) << "trial " << trial << " at " << i;
+    }
+    checked += end - begin;
+  }
+  EXPECT_GT(checked, 2000u);
+}
+
 // The scan's peaks 16 at a time are the one-by-one test's, and both are the definition's: at
 // least the threshold, above the neighbours before in raster order, at least those after (ties
 // are common: scores are sums of a few small integers), the image's borders and a region inside it.
