@@ -129,18 +129,30 @@ SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
   }
 }
 
-Eigen::Matrix3d PlacementRotation(const CameraIntrinsics& k, double x, double y, double r) {
+namespace {
+
+// A roll angle with its cosine and sine, worked out once for the placements that share it (a
+// hill climb's dozen).
+struct Roll {
+  explicit Roll(double angle) : r(angle), c(std::cos(angle)), s(std::sin(angle)) {}
+  double r, c, s;
+};
+
+Eigen::Matrix3d RolledPlacementRotation(const CameraIntrinsics& k, double x, double y, const Roll& r) {
   // The smallest rotation taking z onto the ray n through (x, y), in closed form (Rodrigues with
   // axis z x n = (vx, vy, 0) and cos n_z), then the roll about z.
   const Eigen::Vector3d n = Eigen::Vector3d((x - k.cx) / k.fx, (y - k.cy) / k.fy, 1.0).normalized();
   const double vx = -n.y(), vy = n.x(), c = n.z(), q = 1.0 / (1.0 + c);
   Eigen::Matrix3d towards;
   towards << c + vx * vx * q, vx * vy * q, vy, vx * vy * q, c + vy * vy * q, -vx, -vy, vx, c;
-  const double cr = std::cos(r), sr = std::sin(r);
   Eigen::Matrix3d roll;
-  roll << cr, -sr, 0, sr, cr, 0, 0, 0, 1;
+  roll << r.c, -r.s, 0, r.s, r.c, 0, 0, 0, 1;
   return towards * roll;
 }
+
+}  // namespace
+
+Eigen::Matrix3d PlacementRotation(const CameraIntrinsics& k, double x, double y, double r) { return RolledPlacementRotation(k, x, y, Roll(r)); }
 
 namespace {
 
@@ -200,18 +212,18 @@ struct ScoreSetup {
 };
 
 // The placement part of the setup: where the features land (x, y, r, scale on `level`).
-ScoreSetup PlacementSetup(const GradientLevel& level, const CameraIntrinsics& k, double x, double y, double r, double scale) {
+ScoreSetup PlacementSetup(const GradientLevel& level, const CameraIntrinsics& k, double x, double y, const Roll& r, double scale) {
   // The view looks at the object centre; a match elsewhere is the same view seen by a camera
   // turned towards (x, y) and rolled by r: features move by that rotation's homography, which
   // keeps the perspective of off-centre objects right. PlaceFeature as one homography of the
   // offsets (K R diag(scale / f, scale / f, 1)), in float.
   Eigen::Matrix3d hd;
   hd << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1;
-  hd = hd * PlacementRotation(k, x, y, r) * Eigen::Vector3d(scale / k.fx, scale / k.fy, 1.0).asDiagonal();
+  hd = hd * RolledPlacementRotation(k, x, y, r) * Eigen::Vector3d(scale / k.fx, scale / k.fy, 1.0).asDiagonal();
   ScoreSetup q;
   for (int i = 0; i < 9; ++i) q.h[i] = float(hd(i / 3, i % 3));
-  q.c = float(std::cos(r));
-  q.s = float(std::sin(r));
+  q.c = float(r.c);
+  q.s = float(r.s);
   q.level = &level;
   q.direction = level.direction.ptr<float>(0);
   q.stride = level.direction.step1();
@@ -360,12 +372,12 @@ double ScoreWith(const SearchModels::FeatureColumns& features, ScoreSetup q, dou
 
 double ScoreAt(const SearchModels::FeatureColumns& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y, double r,
                double scale, double min_score, double greediness) {
-  return ScoreWith(features, PlacementSetup(level, k, x, y, r, scale), min_score, greediness);
+  return ScoreWith(features, PlacementSetup(level, k, x, y, Roll(r), scale), min_score, greediness);
 }
 
 double ScoreAtWithoutSimd(const SearchModels::FeatureColumns& features, const GradientLevel& level, const CameraIntrinsics& k, double x, double y,
                           double r, double scale, double min_score, double greediness) {
-  return ScoreWith(features, PlacementSetup(level, k, x, y, r, scale), min_score, greediness, false);
+  return ScoreWith(features, PlacementSetup(level, k, x, y, Roll(r), scale), min_score, greediness, false);
 }
 
 namespace {
@@ -671,7 +683,7 @@ std::vector<Candidate> PlaceViews(const SearchModels::Level& top, const std::vec
   for (int ey = 0; ey <= 1; ++ey)
     for (int ex = 0; ex <= 1; ++ex) {
       ScoreSetup& q = pixels[2 * ey + ex];
-      q = PlacementSetup(fine, k_fine, 2 * at.x + ex, 2 * at.y + ey, at.r, 2.0);
+      q = PlacementSetup(fine, k_fine, 2 * at.x + ex, 2 * at.y + ey, Roll(at.r), 2.0);
       EnsurePlaced(q, radius);
       q.made_radius = radius;
     }
@@ -715,9 +727,10 @@ Candidate ClimbPlacement(const SearchModels::FeatureColumns& features, const Gra
   constexpr int kReach = 2, kSide = 2 * kReach + 3;  // scores memoised on a (2 reach + 3)^2 grid
   double memo[kSide * kSide];
   std::fill(std::begin(memo), std::end(memo), -2.0);
+  const Roll roll(r);
   auto score = [&](int dx, int dy) {
     double& m = memo[(dy + kReach + 1) * kSide + dx + kReach + 1];
-    if (m < -1) m = ScoreAt(features, g, k, x0 + dx, y0 + dy, r, scale, o.min_score * 0.9, o.greediness);
+    if (m < -1) m = ScoreWith(features, PlacementSetup(g, k, x0 + dx, y0 + dy, roll, scale), o.min_score * 0.9, o.greediness);
     return m;
   };
   int cx = 0, cy = 0;
