@@ -134,8 +134,8 @@ namespace {
 // A roll angle with its cosine and sine, worked out once for the placements that share it (a
 // hill climb's dozen).
 struct Roll {
-  explicit Roll(double angle) : r(angle), c(std::cos(angle)), s(std::sin(angle)) {}
-  double r, c, s;
+  explicit Roll(double angle) : c(std::cos(angle)), s(std::sin(angle)) {}
+  double c, s;
 };
 
 Eigen::Matrix3d RolledPlacementRotation(const CameraIntrinsics& k, double x, double y, const Roll& r) {
@@ -528,8 +528,9 @@ constexpr std::size_t kPlaceViews = 4;  // views a place's search over all views
 // end) (a feature's run is its responses at every position of the region, one stretch of memory:
 // see the scan). The features are summed in groups of kGroup in 8 bits (at most 250), each group
 // then added in 16 bits; with AVX2, 32 positions at a time, a group's sum kept in a register
-// (the group's sums are never stored: the scan 15% faster than adding each feature's run to
-// stored 8-bit sums). The same sums either way.
+// (the group's sums are never stored: the pitcher's and teapot's scans, a wide pack's 2,000
+// top-level views, an eighth faster than adding each feature's run to stored 8-bit sums). The
+// same sums either way.
 void ScanSumsPlain(const uchar* const* runs, std::size_t count, std::size_t begin, std::size_t end, std::uint16_t* score) {
   for (std::size_t i = begin; i < end; ++i) {
     std::uint16_t sum = 0;
