@@ -542,21 +542,29 @@ void ScanSumsPlain(const uchar* const* runs, std::size_t count, std::size_t begi
     score[i] = sum;
   }
 }
-__attribute__((target("avx2"))) void ScanSumsAvx2(const uchar* const* runs, std::size_t count, std::size_t begin, std::size_t end, std::uint16_t* score) {
-  std::size_t i = begin;
-  for (; i + 32 <= end; i += 32) {
-    __m256i lo = _mm256_setzero_si256(), hi = _mm256_setzero_si256();
-    for (std::size_t g0 = 0; g0 < count; g0 += kGroup) {
-      const std::size_t g1 = std::min(count, g0 + kGroup);
-      __m256i part = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(runs[g0] + i));
-      for (std::size_t f = g0 + 1; f < g1; ++f) part = _mm256_add_epi8(part, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(runs[f] + i)));
-      lo = _mm256_add_epi16(lo, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(part)));
-      hi = _mm256_add_epi16(hi, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(part, 1)));
-    }
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(score + i), lo);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(score + i + 16), hi);
+// ScanSumsAvx2's 32 positions from i.
+__attribute__((target("avx2"))) inline void ScanBlockAvx2(const uchar* const* runs, std::size_t count, std::size_t i, std::uint16_t* score) {
+  __m256i lo = _mm256_setzero_si256(), hi = _mm256_setzero_si256();
+  for (std::size_t g0 = 0; g0 < count; g0 += kGroup) {
+    const std::size_t g1 = std::min(count, g0 + kGroup);
+    __m256i part = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(runs[g0] + i));
+    for (std::size_t f = g0 + 1; f < g1; ++f) part = _mm256_add_epi8(part, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(runs[f] + i)));
+    lo = _mm256_add_epi16(lo, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(part)));
+    hi = _mm256_add_epi16(hi, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(part, 1)));
   }
-  ScanSumsPlain(runs, count, i, end, score);
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(score + i), lo);
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(score + i + 16), hi);
+}
+__attribute__((target("avx2"))) void ScanSumsAvx2(const uchar* const* runs, std::size_t count, std::size_t begin, std::size_t end, std::uint16_t* score) {
+  if (end - begin < 32) {
+    ScanSumsPlain(runs, count, begin, end, score);
+    return;
+  }
+  std::size_t i = begin;
+  for (; i + 32 <= end; i += 32) ScanBlockAvx2(runs, count, i, score);
+  // The last positions as the block that ends with them (the sums are set, not added, so the
+  // positions it repeats come out the same): the plain loop over them took as long as the rest.
+  if (i < end) ScanBlockAvx2(runs, count, end - 32, score);
 }
 
 }  // namespace
