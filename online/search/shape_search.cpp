@@ -522,6 +522,7 @@ constexpr double kResponseScale = 25.0;
 constexpr int kPool = 4;  // top-level samples placed and scored exactly per candidate tracked
 constexpr double kTrackFloor = 0.7;  // x min_score: the exact sample score a candidate needs to be tracked
 constexpr std::size_t kGroup = 10;  // features whose responses (<= 25 each) an 8-bit sum holds
+constexpr std::size_t kMaxScanFeatures = 2600;  // features whose responses a 16-bit score holds
 constexpr std::size_t kPlaceViews = 4;  // views a place's search over all views adds at most (PlaceViews)
 
 // The scan's inner loop: score[i] = the sum over the features of runs[f][i], for i in [begin,
@@ -952,8 +953,11 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     const int cx_lo = (x_lo + 1) / 2, cx_hi = (x_hi + 1) / 2, cy_lo = (y_lo + 1) / 2, cy_hi = (y_hi + 1) / 2;
     tbb::parallel_for(std::size_t(0), top.views.size(), [&](std::size_t vi) {
       const auto& view = top.views[vi];
-      const std::size_t n = view.features.size();
-      if (n == 0 || n > 2600) return;  // 16-bit sums; no view of a pyramid's top has that many
+      // A view with more features than the 16-bit sums hold (a large object close up, scanned
+      // on a fine level) is scanned with an even subset of them (the samples' exact scores, the
+      // tracking and the refinement take them all).
+      const std::size_t n_all = view.features.size(), n = std::min(n_all, kMaxScanFeatures);
+      if (n == 0) return;
       if (narrow_views && !allowed[std::size_t(top_index)][vi]) return;
       // Score rows are as long as the phase images' (stride S >= cw): then a feature's
       // responses over all rows of the region are one run of memory, added in one loop. The
@@ -964,7 +968,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
       const double step = 1.0 / std::max(2.0f, view.radius_px);
       const int steps = std::max(1, int(std::ceil((roll_hi - roll_lo) / step - 1e-9)) + 1);
       const int threshold = int(std::ceil(0.85 * o.min_score * kResponseScale * double(n)));
-      std::vector<Placed> placed(n);
+      std::vector<Placed> placed(n_all);
       std::vector<const uchar*> runs(n);
       std::vector<Candidate> found;
       std::vector<std::pair<int, int>> peaks;
@@ -979,7 +983,7 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
         };
         // The sums set the score inside the runs' span; outside it the score stays 0 from its
         // allocation (no clearing passes: the teapot's scan cleared 100 MB a frame).
-        for (std::size_t f = 0; f < n; ++f) runs[f] = run_of(placed[f]);
+        for (std::size_t f = 0; f < n; ++f) runs[f] = run_of(placed[n == n_all ? f : EvenSubsetIndex(f, n_all, n)]);
         ScanSums(runs.data(), n, run_begin, run_end, score.data(), true);
         ScanPeaks(score.data(), S, cw, ch, cx_lo, cx_hi, cy_lo, cy_hi, threshold, true, &peaks);
         for (const auto& [x, y] : peaks) {

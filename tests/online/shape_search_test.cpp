@@ -313,6 +313,43 @@ Eigen::Isometry3d ViewAt(const ViewPack& pack, std::size_t v, double x, double y
   return turn * view;
 }
 
+TEST(ShapeSearch, ATopLevelViewWithMoreFeaturesThanTheScansSumsHoldIsScannedWithASubset) {
+  // The fixture's pack with every top-level view's features repeated until it has over 2,700
+  // (more than a 16-bit sum of responses holds; the mean agreement, the score, is the same):
+  // the teapot is still found where it was rendered (such views were left out of the scan, so
+  // nothing was found).
+  Fixture& f = Shared();
+  ViewPack pack = f.pack;
+  ViewPackLevel& top = pack.models[0].levels.back();
+  std::vector<float> features;
+  std::vector<std::uint64_t> offsets = {0};
+  std::size_t fewest = 1u << 30;
+  for (std::size_t v = 0; v < top.views(); ++v) {
+    const std::size_t count = top.feature_offsets[v + 1] - top.feature_offsets[v];
+    for (std::size_t copy = 0; copy < 2700 / std::max<std::size_t>(1, count) + 1; ++copy) {
+      features.insert(features.end(), top.features.begin() + std::ptrdiff_t(6 * top.feature_offsets[v]),
+                      top.features.begin() + std::ptrdiff_t(6 * top.feature_offsets[v + 1]));
+    }
+    offsets.push_back(features.size() / 6);
+    if (count > 0) fewest = std::min<std::size_t>(fewest, offsets[v + 1] - offsets[v]);
+  }
+  top.features = std::move(features);
+  top.feature_offsets = std::move(offsets);
+  ASSERT_GT(fewest, 2700u);
+  const SearchModels models(pack, "pack");
+  const CameraIntrinsics& k = models.camera;
+  const std::size_t v = f.pack.models[0].levels[0].views() / 2;
+  const Eigen::Isometry3d truth = ViewAt(f.pack, v, 300, 220, k);
+  const auto pyramid = BuildGradientPyramid(f.Frame(truth), {4, 10.f});
+  SearchOptions o;
+  o.min_score = 0.6;
+  const auto matches = Search(models, pyramid, o);
+  ASSERT_FALSE(matches.empty());
+  EXPECT_NEAR(matches[0].x, 300, 4);
+  EXPECT_NEAR(matches[0].y, 220, 4);
+  EXPECT_GT(matches[0].score, 0.65);
+}
+
 // The scan's sums 32 positions at a time are the plain loop's and the definition's, for feature
 // counts on and off the 8-bit groups' size and ranges on and off the 32 positions' steps.
 TEST(ShapeSearch, ScanSumsThirtyTwoAtATimeAreThePlainLoopsAndTheDefinitions) {
