@@ -643,16 +643,17 @@ bool SamePlace(const Candidate& a, const Candidate& b, float view_radius_px) {
   return dx * dx + dy * dy < r * r;
 }
 
-// Per pixel of a w x h image, how many of the candidates added lie at its place (SamePlace, with
-// the added one's view radius): the count SamePlace would give a candidate at that whole pixel,
-// read in one look-up. Candidates elsewhere (off the image, or off whole pixels) are not counted.
+// Per pixel of the top level (w x h), how many of the candidates added lie at its place
+// (SamePlace, with the added one's view radius): the count SamePlace would give a candidate at
+// that pixel, read in one look-up. The candidates the selection reads lie on whole pixels of the
+// top level (the scan's positions, the samples' best pixels); one elsewhere would be counted at
+// the pixel nearest to it inside the image.
 class PlaceCounts {
  public:
-  PlaceCounts(int w, int h) : w_(std::max(0, w)), h_(std::max(0, h)), count_(std::size_t(w_) * std::size_t(h_), 0) {}
-  // The count at c's pixel, or -1 where c is not on one.
+  PlaceCounts(int w, int h) : w_(std::max(1, w)), h_(std::max(1, h)), count_(std::size_t(w_) * std::size_t(h_), 0) {}
   int At(const Candidate& c) const {
-    if (!OnPixel(c)) return -1;
-    return count_[std::size_t(c.y) * std::size_t(w_) + std::size_t(c.x)];
+    const int x = std::clamp(int(std::lround(std::clamp(c.x, -1e6, 1e6))), 0, w_ - 1), y = std::clamp(int(std::lround(std::clamp(c.y, -1e6, 1e6))), 0, h_ - 1);
+    return count_[std::size_t(y) * std::size_t(w_) + std::size_t(x)];
   }
   void Add(const Candidate& k, float view_radius_px) {
     const double r = PlaceRadius(view_radius_px);
@@ -666,9 +667,6 @@ class PlaceCounts {
   }
 
  private:
-  bool OnPixel(const Candidate& c) const {
-    return c.x >= 0 && c.y >= 0 && c.x < w_ && c.y < h_ && c.x == std::floor(c.x) && c.y == std::floor(c.y);
-  }
   int w_, h_;
   std::vector<int> count_;
 };
@@ -1002,43 +1000,23 @@ std::vector<Match> Search(const SearchModels& models, const std::vector<Gradient
     // A few per place: the top level cannot tell views that differ in small parts (a handle)
     // apart, so up to `per_place` candidates near each other (a quarter of the view's size) go
     // down the pyramid, where the finer levels decide.
-    // The kept ones are binned in cells of the largest such distance, so that a candidate is
-    // compared with those of the 3x3 cells around it only.
-    const double cell = PlaceRadius(radius);
-    const int gw = int(w / cell) + 1, gh = int(h / cell) + 1;
     // Then, with `more_places`, the best candidate of each of up to that many places not yet
     // represented (a place whose candidates are few and weak at the top level, an object partly
     // hidden, would otherwise lose to a few textured places that fill the quota).
     // How many kept ones are at a candidate's place is counted per pixel as they are kept
-    // (PlaceCounts; a candidate off whole pixels is compared with those in the cells around it).
+    // (PlaceCounts).
     auto select = [&](auto& sorted, int per_place, int count, int more_places) {  // sorted: best first
       std::vector<Candidate> kept;
-      std::vector<std::vector<int>> grid(std::size_t(gw * gh));
       PlaceCounts counts(w, h);
-      auto cell_of = [&](const Candidate& c) { return std::pair{std::clamp(int(c.x / cell), 0, gw - 1), std::clamp(int(c.y / cell), 0, gh - 1)}; };
-      auto near_kept = [&](const Candidate& c, int enough) {
-        if (const int n = counts.At(c); n >= 0) return n;
-        const auto [gx, gy] = cell_of(c);
-        int near = 0;
-        for (int cy = std::max(0, gy - 1); cy <= std::min(gh - 1, gy + 1) && near < enough; ++cy)
-          for (int cx = std::max(0, gx - 1); cx <= std::min(gw - 1, gx + 1); ++cx)
-            for (int i : grid[std::size_t(cy * gw + cx)]) {
-              const auto& k = kept[std::size_t(i)];
-              near += SamePlace(c, k, top.views[std::size_t(k.view)].radius_px);
-            }
-        return near;
-      };
       auto keep = [&](const Candidate& c) {
-        const auto [gx, gy] = cell_of(c);
-        grid[std::size_t(gy * gw + gx)].push_back(int(kept.size()));
         counts.Add(c, top.views[std::size_t(c.view)].radius_px);
         kept.push_back(c);
       };
       for (std::size_t i = 0; i < sorted.size() && int(kept.size()) < count; ++i) {
-        if (near_kept(sorted[i], per_place) < per_place) keep(sorted[i]);
+        if (counts.At(sorted[i]) < per_place) keep(sorted[i]);
       }
       for (std::size_t i = 0, added = 0; i < sorted.size() && int(added) < more_places; ++i) {
-        if (near_kept(sorted[i], 1) > 0) continue;
+        if (counts.At(sorted[i]) > 0) continue;
         keep(sorted[i]);
         ++added;
       }
