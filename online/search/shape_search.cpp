@@ -688,10 +688,11 @@ std::vector<Candidate> PlaceViews(const SearchModels::Level& top, const std::vec
   float radius = 0;
   for (const auto& view : top.views) radius = std::max(radius, view.columns.radius);
   ScoreSetup pixels[4];
+  const Roll roll(at.r);
   for (int ey = 0; ey <= 1; ++ey)
     for (int ex = 0; ex <= 1; ++ex) {
       ScoreSetup& q = pixels[2 * ey + ex];
-      q = PlacementSetup(fine, k_fine, 2 * at.x + ex, 2 * at.y + ey, Roll(at.r), 2.0);
+      q = PlacementSetup(fine, k_fine, 2 * at.x + ex, 2 * at.y + ey, roll, 2.0);
       EnsurePlaced(q, radius);
       q.made_radius = radius;
     }
