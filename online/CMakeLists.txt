@@ -1,6 +1,6 @@
 # The robot side. It links the common layer, OpenCV and TBB only: no assimp, no Embree, so that
 # the matcher stays small and a violation fails to link.
-add_library(protofind_online STATIC search/gradient_pyramid.cpp search/shape_search.cpp search/view_index.cpp refine/pose_refinement.cpp refine/match_refinement.cpp stereo/stereo_scale.cpp
+add_library(protofind_online STATIC search/gradient_pyramid.cpp search/shape_search.cpp search/view_index.cpp refine/pose_refinement.cpp refine/match_refinement.cpp refine/free_space.cpp stereo/stereo_scale.cpp
   stereo/rectifier.cpp stereo/stereo_calibrate.cpp io/frame_source.cpp io/undistorter.cpp belief/hypotheses.cpp)
 protofind_target(protofind_online)
 # The matcher's loops: no code here reads errno or floating-point exception flags, and without

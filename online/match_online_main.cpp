@@ -55,6 +55,8 @@ struct Options {
   fs::path calib, bop, overlay;
   fs::path stereo_calib;  // extrinsics.yml of stereo_calib; --calib is then its intrinsics.yml
   std::string input, right;
+  std::string depth;         // depth frames aligned with --input (an RGB-D camera)
+  double depth_scale_mm = 1;  // millimetres per unit of 16-bit depth images
   std::string calib_units = "m";
   SearchOptions search;
   double roll_min_deg = 0, roll_max_deg = 0;
@@ -91,6 +93,8 @@ nlohmann::json RunRecord(const Options& o) {
   nlohmann::json options = o.search.ToJson();
   options.update({{"input", o.input},
                   {"right", o.right},
+                  {"depth", o.depth},
+                  {"depth_scale", o.depth_scale_mm},
                   {"calib_units", o.calib_units},
                   {"bop", o.bop.string()},
                   {"overlay", o.overlay.string()},
@@ -129,7 +133,8 @@ struct Found {
 struct FrameJob {
   int index = 0;
   cv::Mat frame, right_frame;  // right_frame: empty without a stereo pair; both rectified with one
-  std::string name;
+  cv::Mat depth;               // metres (CV_32F, 0 unknown) aligned with frame; empty without --depth
+  std::string name, depth_name;
   int im_id = 0;
   std::vector<Found> found;
   double seconds = 0;  // matching it, from the pyramid to the last refinement (with the other frames in flight)
@@ -340,6 +345,12 @@ int Run(const Options& o) {
     if (o.stereo_calib.empty()) throw UsageError("--right needs --stereo-calib (the pair's extrinsics.yml)");
     right_frames = std::make_unique<FrameSource>(o.right);
   }
+  std::unique_ptr<FrameSource> depth_frames;
+  if (!o.depth.empty()) {
+    if (!o.right.empty() || o.side_by_side) throw UsageError("--depth goes with a single camera, not with a stereo pair (--right, --side-by-side)");
+    if (!(o.depth_scale_mm > 0)) throw UsageError("--depth-scale must be above 0, not " + std::to_string(o.depth_scale_mm));
+    depth_frames = std::make_unique<FrameSource>(o.depth, true, FrameKind::kDepth);
+  }
   const double units_per_metre = o.calib_units == "m" ? 1.0 : o.calib_units == "cm" ? 100.0 : o.calib_units == "mm" ? 1000.0 : 0.0;
   if (units_per_metre == 0) throw UsageError("--calib-units: '" + o.calib_units + "' is not m, cm or mm");
   std::optional<StereoCalibration> stereo;
@@ -388,6 +399,18 @@ int Run(const Options& o) {
                          ", the left " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows));
       }
     }
+    if (depth_frames) {
+      cv::Mat raw;
+      std::string& depth_name = job->depth_name;
+      int depth_id = 0;
+      if (!depth_frames->Next(&raw, &depth_name, &depth_id)) throw InputError(o.depth + ": fewer depth frames than colour ones");
+      if (raw.size() != frame.size()) {
+        throw InputError(depth_name + ": the depth frame is " + std::to_string(raw.cols) + "x" + std::to_string(raw.rows) + ", the colour one " +
+                         std::to_string(frame.cols) + "x" + std::to_string(frame.rows));
+      }
+      // Metres: 16-bit images in units of --depth-scale millimetres, float ones in metres.
+      raw.convertTo(job->depth, CV_32F, raw.type() == CV_16UC1 ? o.depth_scale_mm / 1000 : 1.0);
+    }
     if (!right_frame.empty()) {
       if (!stereo) {
         stereo = ReadStereoCalibration(o.calib, o.stereo_calib, units_per_metre, {frame.cols, frame.rows});
@@ -422,6 +445,8 @@ int Run(const Options& o) {
   auto match = [&](FrameJob* job) {
     const auto start = std::chrono::steady_clock::now();
     if (undistorter) undistorter->Apply(&job->frame);  // here, not in the reading: frames in flight do it at once
+    if (undistorter && !job->depth.empty()) undistorter->Apply(&job->depth, cv::INTER_NEAREST);
+    const DepthFrame depth = job->depth.empty() ? DepthFrame{} : MakeDepthFrame(job->depth);
     const cv::Mat& frame = job->frame;
     const cv::Mat& right_frame = job->right_frame;
     std::vector<Found>& found = job->found;
@@ -496,6 +521,10 @@ int Run(const Options& o) {
               RefineKeptWithRivals(*packs[pi], ranked_matches, ranked, chosen[c], options.max_overlap, pyramid[0], packs[pi]->camera, o.up_turns, &rm, others);
           out[c] = refined[winner];
           out[c].rm = std::move(rm);
+          // With depth: turned until the depth agrees, or refuted.
+          if (!depth.empty() && !ReconcileWithDepth(*packs[pi], out[c].m.model, pyramid[0], packs[pi]->camera, depth, &out[c].rm)) {
+            out[c].rm.pose.score = -1;
+          }
         });
         // Boxes of the edge points at the refined poses; two matches of one model that converged
         // onto one object (their search boxes overlapped too little for the overlap test) keep
@@ -654,10 +683,11 @@ int Run(const Options& o) {
     }
     nlohmann::json support = nlohmann::json::object();
     for (const auto& [model, ok] : belief.model_supports) support[model_names[std::size_t(model)]] = ok;
-    std::cout << JsonText(nlohmann::json({{"type", "frame"}, {"frame", job.index}, {"source", name}, {"im_id", im_id}, {"detections", found.size()},
+    nlohmann::json frame_line = {{"type", "frame"}, {"frame", job.index}, {"source", name}, {"im_id", im_id}, {"detections", found.size()},
                                  {"hypotheses", hyps}, {"model_supports", support}, {"time_s", seconds},
-                                 {"tracking", {{"narrowed_packs", narrowed}, {"fallbacks", fallbacks}}}}))
-              << "\n";
+                                 {"tracking", {{"narrowed_packs", narrowed}, {"fallbacks", fallbacks}}}};
+    if (!job.depth_name.empty()) frame_line["depth_source"] = job.depth_name;
+    std::cout << JsonText(frame_line) << "\n";
     std::cout.flush();
     if (!overlay.empty()) {
       // Encoded and written on a thread of its own while the next frame is matched; the previous
@@ -763,6 +793,8 @@ int main(int argc, char** argv) {
               app.add_option("--calib", o->calib, "camera calibration: OpenCV FileStorage (YAML/XML) or ROS camera_info YAML")->required();
               app.add_option("--input", o->input, "an image, a folder of images, a pattern (img_%04d.png), a video or a camera number")->required();
               app.add_option("--right", o->right, "right frames of a stereo pair (same kinds as --input)");
+              app.add_option("--depth", o->depth, "depth frames aligned with --input (RGB-D: 16-bit PNGs, or 32-bit float TIFFs in metres)");
+              app.add_option("--depth-scale", o->depth_scale_mm, "millimetres per unit of 16-bit depth images (BOP's depth_scale)")->capture_default_str();
               app.add_option("--stereo-calib", o->stereo_calib, "the pair's extrinsics.yml (R T R1 R2 P1 P2 Q); --calib is then intrinsics.yml (M1 D1 M2 D2)");
               app.add_option("--calib-units", o->calib_units, "unit of T in --stereo-calib: m, cm or mm")->capture_default_str();
               app.add_option("--bop", o->bop, "also write the detections as BOP CSV (stereo poses when there are)");

@@ -22,7 +22,7 @@ protofind_test(test_offline SOURCES offline/labels_test.cpp offline/d2_test.cpp 
   offline/database_test.cpp offline/http_test.cpp offline/cli_test.cpp offline/align_test.cpp offline/view_sampling_test.cpp offline/edge_views_test.cpp offline/build_views_test.cpp offline/render_scenes_test.cpp offline/eval_test.cpp
   LIBS protofind_offline PkgConfig::HTTPLIB ssl crypto)
 add_dependencies(test_offline protofind)
-protofind_test(test_online SOURCES online/gradient_pyramid_test.cpp online/shape_search_test.cpp online/view_index_test.cpp online/match_online_test.cpp online/stereo_calibration_test.cpp online/hypotheses_test.cpp online/frame_source_test.cpp online/undistorter_test.cpp online/stereo_scale_test.cpp
+protofind_test(test_online SOURCES online/gradient_pyramid_test.cpp online/shape_search_test.cpp online/view_index_test.cpp online/match_online_test.cpp online/stereo_calibration_test.cpp online/hypotheses_test.cpp online/frame_source_test.cpp online/undistorter_test.cpp online/stereo_scale_test.cpp online/free_space_test.cpp
   LIBS protofind_online protofind_offline)
 target_compile_definitions(test_online PRIVATE MATCH_ONLINE_BIN="$<TARGET_FILE:match_online>" CALIBRATE_STEREO_BIN="$<TARGET_FILE:calibrate_stereo>")
 add_dependencies(test_online match_online calibrate_stereo protofind)

@@ -23,13 +23,15 @@ std::vector<fs::path> ImagesInFolder(const fs::path& dir) {
   return files;
 }
 
-FrameSource::FrameSource(const std::string& input, bool read_ahead) : input_(input), read_ahead_(read_ahead) {
+FrameSource::FrameSource(const std::string& input, bool read_ahead, FrameKind kind) : input_(input), read_ahead_(read_ahead), kind_(kind) {
   std::error_code ec;
   if (fs::is_directory(input, ec)) {
     files_ = ImagesInFolder(input);
     if (files_.empty()) throw InputError(input + ": the folder holds no images");
   } else if (fs::is_regular_file(input, ec) && cv::haveImageReader(input)) {
     files_.push_back(input);
+  } else if (kind == FrameKind::kDepth) {
+    throw InputError(input + ": depth frames are read from image files only (a folder of 16-bit PNGs or 32-bit float TIFFs, or one such file)");
   } else if (!input.empty() && std::all_of(input.begin(), input.end(), ::isdigit)) {
     if (!capture_.open(std::stoi(input))) throw InputError("camera device " + input + " cannot be opened");
     device_ = true;
@@ -45,8 +47,11 @@ FrameSource::Frame FrameSource::Read() {
   if (!files_.empty()) {
     if (next_ >= files_.size()) return f;
     const fs::path& p = files_[next_];
-    f.image = cv::imread(p.string(), cv::IMREAD_COLOR);
+    f.image = cv::imread(p.string(), kind_ == FrameKind::kDepth ? cv::IMREAD_ANYDEPTH : cv::IMREAD_COLOR);
     if (f.image.empty()) throw InputError(p.string() + ": cannot be read as an image");
+    if (kind_ == FrameKind::kDepth && f.image.type() != CV_16UC1 && f.image.type() != CV_32FC1) {
+      throw InputError(p.string() + ": not a depth image (one channel of 16-bit integers or 32-bit floats)");
+    }
     f.name = p.string();
     const std::string stem = p.stem().string();
     f.im_id = !stem.empty() && stem.size() < 9 && std::all_of(stem.begin(), stem.end(), ::isdigit) ? std::stoi(stem) : int(next_);

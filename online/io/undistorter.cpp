@@ -19,13 +19,13 @@ Undistorter::Undistorter(const CameraCalibration& c) : size_(c.camera.width, c.c
   }
 }
 
-void Undistorter::Apply(cv::Mat* frame) const {
+void Undistorter::Apply(cv::Mat* frame, int interpolation) const {
   if (frame->size() != size_) {
     throw InputError("a frame is " + std::to_string(frame->cols) + "x" + std::to_string(frame->rows) + ", its calibration's distortion is for " +
                      std::to_string(size_.width) + "x" + std::to_string(size_.height));
   }
   cv::Mat out;
-  cv::remap(*frame, out, map_x_, map_y_, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  cv::remap(*frame, out, map_x_, map_y_, interpolation, cv::BORDER_CONSTANT);
   *frame = out;
 }
 

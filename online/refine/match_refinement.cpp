@@ -457,6 +457,34 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
   Polish(level, k, r);
 }
 
+bool ReconcileWithDepth(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, const DepthFrame& depth,
+                        RefinedMatch* r) {
+  auto agrees = [&](const std::vector<EdgePoint>& points, const Eigen::Isometry3d& pose) {
+    return CheckFreeSpace(points, pose, k, depth).share() <= kSeenThroughShare;
+  };
+  if (agrees(r->points, r->pose.camera_from_object)) return true;
+  const auto& views = models.models[std::size_t(model)].levels.front().views;
+  std::vector<ObjectTurn> turns = {ObjectTurn{}};  // the pose as it is, placed and refined as the turns are
+  for (int deg = kDepthTurnDeg; deg <= 180; deg += kDepthTurnDeg) {
+    turns.push_back({ObjectTurn::Kind::kUp, deg * M_PI / 180});
+    if (deg < 180) turns.push_back({ObjectTurn::Kind::kUp, -deg * M_PI / 180});
+  }
+  TurnRace race = RaceTurns(models, model, level, k, *r, turns, kDepthTurnsRefined, {});
+  for (std::size_t i : ScoreOrder(race.turns)) {
+    RefinedMatch& t = race.turns[i];
+    if (t.pose.score < 0) break;  // out of the race, as all after it
+    t.points = ViewEdgePoints(views[std::size_t(t.view)], race.rolls[i]);
+    t.pose = RefinePose(t.points, level, k, t.pose.camera_from_object);
+    RefineFromNearestViews(models, model, level, k, &t);
+    SettleUpAngle(models, model, level, k, &t);
+    if (!agrees(t.points, t.pose.camera_from_object)) continue;
+    *r = std::move(t);
+    Polish(level, k, r);
+    return true;
+  }
+  return false;
+}
+
 std::vector<std::size_t> ChooseDetections(const std::function<const Match&(std::size_t)>& match, const std::function<const RefinedPose&(std::size_t)>& pose,
                                           std::size_t count, double max_overlap, int num_matches) {
   std::vector<std::size_t> order(count);

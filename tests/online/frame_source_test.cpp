@@ -86,5 +86,43 @@ TEST(FrameSource, ReadingAheadGivesTheSameFramesAndErrorsInTheSameOrder) {
   }
 }
 
+// Depth frames are read as stored: 16-bit PNGs and 32-bit float TIFFs whole, colour images and
+// sources other than files refused, naming them.
+TEST(FrameSource, DepthFramesComeAsStoredAndOnlyFromDepthImages) {
+  testing::TempDir dir;
+  fs::create_directories(dir / "depth");
+  ASSERT_TRUE(cv::imwrite((dir / "depth/000000.png").string(), cv::Mat(12, 16, CV_16U, cv::Scalar(54321))));
+  ASSERT_TRUE(cv::imwrite((dir / "depth/000001.tiff").string(), cv::Mat(12, 16, CV_32F, cv::Scalar(0.625))));
+  FrameSource source((dir / "depth").string(), true, FrameKind::kDepth);
+  cv::Mat frame;
+  std::string name;
+  int im_id = 0;
+  ASSERT_TRUE(source.Next(&frame, &name, &im_id));
+  EXPECT_EQ(frame.type(), CV_16UC1);
+  EXPECT_EQ(frame.at<std::uint16_t>(3, 4), 54321);
+  ASSERT_TRUE(source.Next(&frame, &name, &im_id));
+  EXPECT_EQ(frame.type(), CV_32FC1);
+  EXPECT_EQ(frame.at<float>(3, 4), 0.625f);
+  EXPECT_EQ(im_id, 1);
+  EXPECT_FALSE(source.Next(&frame, &name, &im_id));
+  // A colour image is no depth map; a pattern or a camera gives none.
+  ASSERT_TRUE(cv::imwrite((dir / "colour.png").string(), cv::Mat(12, 16, CV_8UC3, cv::Scalar(1, 2, 3))));
+  try {
+    FrameSource colour((dir / "colour.png").string(), false, FrameKind::kDepth);
+    colour.Next(&frame, &name, &im_id);
+    ADD_FAILURE() << "a colour image was read as depth";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("colour.png: not a depth image"), std::string::npos) << e.what();
+  }
+  for (const std::string& input : {(dir / "d_%04d.png").string(), std::string("0")}) {
+    try {
+      FrameSource none(input, false, FrameKind::kDepth);
+      ADD_FAILURE() << input << " was taken for depth frames";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("depth frames are read from image files only"), std::string::npos) << e.what();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace protofind

@@ -8,6 +8,7 @@
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <Eigen/Core>
 
 #include <opencv2/core/persistence.hpp>
 
@@ -216,6 +217,71 @@ TEST(MatchOnline, BadInputGivesClearMessages) {
   // written while the next frame is matched, and its error still ends the run, naming it.
   fs::create_directories(d.dir / "blocked/000000_overlay.png");
   expect(d.Args(pack, calib, image) + " --overlay " + (d.dir / "blocked").string(), 4, "000000_overlay.png");
+}
+
+// With an RGB-D camera's depth frames (the renderer's, 16-bit in units of 0.1 mm): the objects are
+// found as without, and where the depth sees the wall behind the object instead of the object (its
+// pixels set 2 m away), no pose of it there agrees: it is not reported.
+TEST(MatchOnline, DepthFramesKeepWhatAgreesWithThemAndRefuteWhatTheySeeThrough) {
+  Data& d = Shared();
+  const std::string pack = (d.dir / "pack.h5").string(), calib = (d.dir / "bop/calibration/camera.yml").string();
+  const fs::path scene = d.dir / "bop/test/000001";
+  const std::string images = (scene / "rgb").string();
+  const std::string depth = " --depth " + (scene / "depth").string() + " --depth-scale 0.1";
+  auto r = testing::RunCommand(d.Args(pack, calib, images) + depth);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto run = Lines(r.output, "run");
+  ASSERT_EQ(run.size(), 1u);
+  EXPECT_EQ(run[0]["options"]["depth"], (scene / "depth").string());
+  EXPECT_EQ(run[0]["options"]["depth_scale"], 0.1);
+  const nlohmann::json gt = ReadJsonFile(scene / "scene_gt.json");
+  // The detections within 3 cm of the pitcher's true place, per frame.
+  auto at_truth = [&](const std::string& output) {
+    std::set<int> frames;
+    for (const auto& j : Lines(output, "detection")) {
+      const auto& t = gt[std::to_string(j["im_id"].get<int>())][0]["cam_t_m2c"];
+      const Eigen::Vector3d truth(t[0].get<double>() / 1000, t[1].get<double>() / 1000, t[2].get<double>() / 1000);
+      const Eigen::Vector3d found(j["t_m"][0].get<double>(), j["t_m"][1].get<double>(), j["t_m"][2].get<double>());
+      if ((found - truth).norm() < 0.03) frames.insert(j["im_id"].get<int>());
+    }
+    return frames;
+  };
+  EXPECT_GE(at_truth(r.output).size(), 3u) << r.output;
+  const auto frames = Lines(r.output, "frame");
+  ASSERT_FALSE(frames.empty());
+  EXPECT_NE(frames[0]["depth_source"].get<std::string>().find("depth/000000.png"), std::string::npos) << frames[0].dump();
+  // The object gone from the depth.
+  fs::create_directories(d.dir / "erased");
+  for (int i = 0; i < 4; ++i) {
+    char name[32], mask[32];
+    std::snprintf(name, sizeof(name), "%06d.png", i);
+    std::snprintf(mask, sizeof(mask), "%06d_000000.png", i);
+    cv::Mat dm = cv::imread((scene / "depth" / name).string(), cv::IMREAD_ANYDEPTH);
+    const cv::Mat m = cv::imread((scene / "mask_visib" / mask).string(), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(dm.empty() || m.empty()) << name;
+    dm.setTo(20000, m > 0);  // 2 m
+    ASSERT_TRUE(cv::imwrite((d.dir / "erased" / name).string(), dm));
+  }
+  r = testing::RunCommand(d.Args(pack, calib, images) + " --depth " + (d.dir / "erased").string() + " --depth-scale 0.1");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(at_truth(r.output).empty()) << r.output;
+  // Bad depth input.
+  auto expect = [&](const std::string& args, int code, const std::string& needle) {
+    const auto bad = testing::RunCommand(args);
+    EXPECT_EQ(bad.exit_code, code) << args << "\n" << bad.output;
+    EXPECT_NE(bad.output.find(needle), std::string::npos) << args << "\n" << bad.output;
+  };
+  expect(d.Args(pack, calib, images) + " --depth " + images, 3, "not a depth image");
+  expect(d.Args(pack, calib, images) + " --depth " + (d.dir / "no_depth").string(), 3, "no_depth");
+  expect(d.Args(pack, calib, images) + depth + " --depth-scale 0", 2, "--depth-scale");
+  expect(d.Args(pack, calib, images) + depth + " --right " + images + " --stereo-calib " + calib, 2, "--depth");
+  cv::Mat small(240, 320, CV_16U, cv::Scalar(5000));
+  fs::create_directories(d.dir / "small_depth");
+  ASSERT_TRUE(cv::imwrite((d.dir / "small_depth/000000.png").string(), small));
+  expect(d.Args(pack, calib, images) + " --depth " + (d.dir / "small_depth").string(), 3, "320x240");
+  fs::create_directories(d.dir / "short_depth");
+  fs::copy_file(scene / "depth/000000.png", d.dir / "short_depth/000000.png", fs::copy_options::overwrite_existing);
+  expect(d.Args(pack, calib, images) + " --depth " + (d.dir / "short_depth").string(), 3, "fewer depth frames");
 }
 
 TEST(MatchOnline, StereoPairGivesTheObjectsTrueSize) {

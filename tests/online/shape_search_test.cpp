@@ -65,13 +65,17 @@ struct Fixture {
     BuildViews(o, "test");
     pack = ReadViewPack(o.out);
   }
-  // A clean grey frame of the teapot at `camera_from_object` on a plain background.
-  cv::Mat Frame(const Eigen::Isometry3d& camera_from_object) const {
+  // The teapot at `camera_from_object` on a plain background: colour and depth.
+  RenderedImages Render(const Eigen::Isometry3d& camera_from_object) const {
     SceneObject o;
     o.mesh = mesh;
     o.albedo = {0.8f, 0.8f, 0.8f};
     std::vector<SceneObject> objects = {o};
-    const RenderedImages r = SceneRenderer(std::move(objects)).Render(camera_from_object, range.camera, {{Eigen::Vector3d(0.3, -0.5, 1), 0.8}});
+    return SceneRenderer(std::move(objects)).Render(camera_from_object, range.camera, {{Eigen::Vector3d(0.3, -0.5, 1), 0.8}});
+  }
+  // Its clean grey frame.
+  cv::Mat Frame(const Eigen::Isometry3d& camera_from_object) const {
+    const RenderedImages r = Render(camera_from_object);
     cv::Mat out;
     r.colour.convertTo(out, CV_8UC3, 255.0);
     return out;
@@ -956,6 +960,47 @@ TEST(MatchRefinement, TiltsAndDistanceStepsFindWhatALocalRefinementMisses) {
       EXPECT_GT(local, move.tilt ? 6.0 : 3.0) << "view " << v << ", " << move.amount << ": the local refinement alone should stay far off";
       EXPECT_LT(moved, move.tilt ? 3.0 : 1.0) << "view " << v << ", " << move.amount << ": " << local << " -> " << moved << unit;
     }
+}
+
+// With a depth map: the pose the local refinement leaves turned round, its spout and handle
+// where the depth sees the wall behind them, is turned until the depth agrees: the truth; the true
+// pose stays as it is, at the teapot's size or a larger one's; and where the depth sees only the
+// wall, no pose of the teapot agrees.
+TEST(MatchRefinement, DepthTurnsAPoseItSeesThroughToOneItAgreesWithOrRefutesIt) {
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = models.models[0].levels.front();
+  const CameraIntrinsics& k = f.range.camera;
+  for (std::size_t v : {finest.views.size() / 4, finest.views.size() / 2}) {
+    const Eigen::Isometry3d truth = finest.views[v].camera_from_object;
+    const RenderedImages images = f.Render(truth);
+    cv::Mat grey;
+    images.colour.convertTo(grey, CV_8UC3, 255.0);
+    const auto pyramid = BuildGradientPyramid(grey, {1, 10.f});
+    // A wall 0.25 m behind the teapot where the renderer met nothing.
+    const float wall_m = float(finest.views[v].distance_m + 0.25);
+    cv::Mat depth = images.depth.clone();
+    depth.setTo(wall_m, images.depth == 0);
+    const DepthFrame seen = MakeDepthFrame(depth);
+    const RefinedMatch at_truth = RefinedFrom(models, pyramid[0], k, truth);
+    ASSERT_LT(AngleDeg(at_truth.pose.camera_from_object, truth), 1.0);
+    EXPECT_EQ(CheckFreeSpace(at_truth.points, at_truth.pose.camera_from_object, k, seen).seen_through, 0) << "view " << v;
+    for (const double size : {1.0, 1.3}) {  // the real teapot 1.3 times the model: seen 1.3 times as far
+      RefinedMatch r = at_truth;
+      ASSERT_TRUE(ReconcileWithDepth(models, 0, pyramid[0], k, size == 1 ? seen : MakeDepthFrame(depth * size), &r)) << "view " << v << ", size " << size;
+      EXPECT_TRUE(r.pose.camera_from_object.isApprox(at_truth.pose.camera_from_object)) << "view " << v << ", size " << size << ": the pose should stay";
+    }
+    const Eigen::Vector3d centre = truth.inverse() * Eigen::Vector3d(0, 0, finest.views[v].distance_m);
+    RefinedMatch r = RefinedFrom(models, pyramid[0], k, TurnedPose(truth, centre, {ObjectTurn::Kind::kUp, 140 * M_PI / 180}));
+    const double local = AngleDeg(r.pose.camera_from_object, truth);
+    ASSERT_GT(local, 8.0) << "view " << v << ": the local refinement alone should stay far off";
+    EXPECT_GT(CheckFreeSpace(r.points, r.pose.camera_from_object, k, seen).share(), kSeenThroughShare) << "view " << v;
+    ASSERT_TRUE(ReconcileWithDepth(models, 0, pyramid[0], k, seen, &r)) << "view " << v;
+    EXPECT_LT(AngleDeg(r.pose.camera_from_object, truth), 4.0) << "view " << v << ": " << local << " deg off";
+    RefinedMatch nothing_there = at_truth;
+    EXPECT_FALSE(ReconcileWithDepth(models, 0, pyramid[0], k, MakeDepthFrame(cv::Mat(depth.size(), CV_32F, cv::Scalar(wall_m))), &nothing_there))
+        << "view " << v;
+  }
 }
 
 TEST(MatchRefinement, KeptRivalsAreTheMatchesAtItsPlaceWithinTheMargin) {
