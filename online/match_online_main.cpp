@@ -517,14 +517,13 @@ int Run(const Options& o) {
           for (std::size_t j : chosen) {
             if (j != chosen[c]) others.push_back(j);
           }
-          const std::size_t winner =
-              RefineKeptWithRivals(*packs[pi], ranked_matches, ranked, chosen[c], options.max_overlap, pyramid[0], packs[pi]->camera, o.up_turns, &rm, others);
-          out[c] = refined[winner];
+          // With depth, a detection it refutes (ReconcileWithDepth) gives way to the first rival
+          // it does not; with none, the detection is dropped.
+          const std::size_t winner = RefineKeptWithRivals(*packs[pi], ranked_matches, ranked, chosen[c], options.max_overlap, pyramid[0], packs[pi]->camera,
+                                                          o.up_turns, &rm, others, depth.empty() ? nullptr : &depth);
+          out[c] = refined[winner == kRefuted ? chosen[c] : winner];
           out[c].rm = std::move(rm);
-          // With depth: turned until the depth agrees, or refuted.
-          if (!depth.empty() && !ReconcileWithDepth(*packs[pi], out[c].m.model, pyramid[0], packs[pi]->camera, depth, &out[c].rm)) {
-            out[c].rm.pose.score = -1;
-          }
+          if (winner == kRefuted) out[c].rm.pose.score = -1;
         });
         // Boxes of the edge points at the refined poses; two matches of one model that converged
         // onto one object (their search boxes overlapped too little for the overlap test) keep

@@ -63,8 +63,11 @@ struct FreeSpace {
 // nearest vote, with their own pixel's depth: an outline point's pixel sees past the object half
 // the time, and the window's nearest sees a round body's own front 1-2 cm nearer (a teapot's points
 // then agreed more on a scale 3% short than on the true one). Where no point's ratio lies within
-// the options' range, the scale is its largest (the least seen through). A flat object has no depth of its
-// own to measure: seen half over a wall behind it, a larger one at the wall agrees as well.
+// the options' range, the scale is its largest (the least seen through). A flat object has no
+// depth of its own to measure: seen half over a wall behind it, a larger one at the wall agrees as
+// well; and the outline of a round body lies at about one depth, so that a teapot's edge points can
+// agree with a flat wall up to twice as far as its pose (a larger teapot standing there) where its
+// crease, spout and handle points do not tell it.
 FreeSpace CheckFreeSpace(const std::vector<EdgePoint>& points, const Eigen::Isometry3d& pose, const CameraIntrinsics& k, const DepthFrame& depth,
                          const FreeSpaceOptions& options = {});
 

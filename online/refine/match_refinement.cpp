@@ -531,13 +531,14 @@ std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std
 }
 
 std::size_t RefineKeptRivals(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, std::vector<RefinedMatch>* rivals,
-                             bool up_turns, const std::vector<bool>& at_kept_place) {
+                             bool up_turns, const std::vector<bool>& at_kept_place, const DepthFrame* depth) {
   // Only the winner is polished (the scores compared are the ones before the polish).
   std::vector<RefinedMatch>& r = *rivals;
-  if (r.empty()) return 0;
+  if (r.empty()) return kRefuted;
   RefineKeptMatchUnpolished(models, model, level, k, &r[0], up_turns);
   std::size_t best = 0;
-  if (r.size() > 1 && !KeptIsSure(r[0].pose)) {
+  const bool all_refined = r.size() > 1 && !KeptIsSure(r[0].pose);
+  if (all_refined) {
     tbb::parallel_for(std::size_t(1), r.size(), [&](std::size_t i) { RefineKeptMatchUnpolished(models, model, level, k, &r[i], up_turns); });
     // In order: the first of equal scores, whatever the thread count. Two at the kept one's place
     // compare by score, others by place score.
@@ -547,12 +548,26 @@ std::size_t RefineKeptRivals(const SearchModels& models, int model, const Gradie
     }
   }
   Polish(level, k, &r[best]);
-  return best;
+  if (depth == nullptr || ReconcileWithDepth(models, model, level, k, *depth, &r[best])) return best;
+  // Refuted by the depth: the other rivals, best place score first, until one agrees.
+  if (!all_refined) {
+    tbb::parallel_for(std::size_t(1), r.size(), [&](std::size_t i) { RefineKeptMatchUnpolished(models, model, level, k, &r[i], up_turns); });
+  }
+  std::vector<std::size_t> others;
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    if (i != best) others.push_back(i);
+  }
+  std::stable_sort(others.begin(), others.end(), [&](std::size_t a, std::size_t b) { return r[a].pose.place_score > r[b].pose.place_score; });
+  for (std::size_t i : others) {
+    Polish(level, k, &r[i]);
+    if (ReconcileWithDepth(models, model, level, k, *depth, &r[i])) return i;
+  }
+  return kRefuted;
 }
 
 std::size_t RefineKeptWithRivals(const SearchModels& models, const std::vector<Match>& matches, const std::function<const RefinedMatch&(std::size_t)>& ranked,
                                  std::size_t kept, double max_overlap, const GradientLevel& level, const CameraIntrinsics& k, bool up_turns, RefinedMatch* out,
-                                 const std::vector<std::size_t>& also_kept) {
+                                 const std::vector<std::size_t>& also_kept, const DepthFrame* depth) {
   std::vector<double> ranking_scores;
   for (std::size_t i = 0; i < matches.size(); ++i) ranking_scores.push_back(ranked(i).pose.place_score);
   const std::vector<std::size_t> rivals = KeptRivals(matches, ranking_scores, kept, max_overlap, also_kept);
@@ -562,7 +577,8 @@ std::size_t RefineKeptWithRivals(const SearchModels& models, const std::vector<M
     rms.push_back(ranked(i));
     at_place.push_back(i == kept || SamePlace(matches[i], matches[kept], max_overlap));
   }
-  const std::size_t best = RefineKeptRivals(models, matches[kept].model, level, k, &rms, up_turns, at_place);
+  const std::size_t best = RefineKeptRivals(models, matches[kept].model, level, k, &rms, up_turns, at_place, depth);
+  if (best == kRefuted) return kRefuted;
   *out = std::move(rms[best]);
   return rivals[best];
 }

@@ -212,12 +212,14 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
 // depth does not see through replaces the pose. False when none does: no pose of the model there
 // agrees with the depth (a place of clutter the model fits, or a view of another object).
 // Measured on the recall bench's fresh 300-frame hidden sets (seeds 31 / 23) with the renderer's
-// depth: recall of the YCB mug, generated mug, teapot, pitcher 0.867 / 0.887, 0.853 / 0.867,
-// 0.947 / 0.963, 0.917 / 0.950 -> 0.890 / 0.907, 0.883 / 0.880, 0.953 / 0.967, 0.933 / 0.963, false
-// positives per 100 frames summed 35.0 / 29.3 -> 15.7 / 15.0 (unoccluded, seed 23: 0.990, 0.993,
-// 1.000, 0.997 -> 0.993, 0.997, 1.000, 1.000, no false positive). What is left of the mugs' is
-// mostly a handle the occluder hides: turned behind the body it agrees with the depth as well. The
-// share 0.01 against 0.02 / 0.05 /
+// depth (and a refuted detection's rivals tried, RefineKeptRivals): recall of the YCB mug,
+// generated mug, teapot, pitcher 0.867 / 0.887, 0.853 / 0.867, 0.947 / 0.963, 0.917 / 0.950 ->
+// 0.900 / 0.927, 0.897 / 0.887, 0.953 / 0.967, 0.940 / 0.967, false positives per 100 frames summed
+// 35.0 / 29.3 -> 17.3 / 16.0 (unoccluded, seed 23: 0.990, 0.993, 1.000, 0.997 -> 0.993, 0.997,
+// 1.000, 1.000, no false positive; without the rivals the hidden sets' recall summed 3.659 / 3.717
+// for 15.7 / 15.0 false positives: of the 30 refuted frames the rivals turned into detections, 21
+// were right). What is left of the mugs' is mostly a handle the occluder hides: turned behind the
+// body it agrees with the depth as well. The share 0.01 against 0.02 / 0.05 /
 // 0.08 (the first agreeing turn by its subset, unsettled): 3.644 against 3.640 / 3.624 / 3.610
 // recall summed (seed 31), 14.4 against 16.3 / 21.3 / 24.0 false positives; the window
 // (kNearestDepthPx) 2 against 3 / 4: 3.644 / 3.637 / 3.624. Keeping a pose no turn beats by less
@@ -272,14 +274,18 @@ std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std
 // but of two at the kept one's place (`at_kept_place`, one flag per rival; none without) the best
 // final score; the first of equal ones. It alone is polished (the others are left before their
 // polish). Rivals not needed are left as they were.
+// With `depth`, the winner is then reconciled with it (ReconcileWithDepth); refuted, the other
+// rivals are refined (those that were not) and reconciled, best place score first, and the first
+// that agrees wins; kRefuted when none does (or there are no rivals).
+constexpr std::size_t kRefuted = std::size_t(-1);
 std::size_t RefineKeptRivals(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, std::vector<RefinedMatch>* rivals,
-                             bool up_turns, const std::vector<bool>& at_kept_place = {});
+                             bool up_turns, const std::vector<bool>& at_kept_place = {}, const DepthFrame* depth = nullptr);
 // Both, as match-online and bench_match run them: matches[kept] and its rivals among `matches`,
 // `ranked(i)` the ranking's refinement of matches[i] (its place score the ranking score that
 // KeptRivals reads: the margins above were measured on Steger's score and kept); the winner's
 // refinement in *out and its index into `matches` returned.
 std::size_t RefineKeptWithRivals(const SearchModels& models, const std::vector<Match>& matches, const std::function<const RefinedMatch&(std::size_t)>& ranked,
                                  std::size_t kept, double max_overlap, const GradientLevel& level, const CameraIntrinsics& k, bool up_turns, RefinedMatch* out,
-                                 const std::vector<std::size_t>& also_kept = {});
+                                 const std::vector<std::size_t>& also_kept = {}, const DepthFrame* depth = nullptr);
 
 }  // namespace protofind

@@ -265,6 +265,20 @@ TEST(MatchOnline, DepthFramesKeepWhatAgreesWithThemAndRefuteWhatTheySeeThrough) 
   r = testing::RunCommand(d.Args(pack, calib, images) + " --depth " + (d.dir / "erased").string() + " --depth-scale 0.1");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(at_truth(r.output).empty()) << r.output;
+  // The refutations and the rivals tried after them the same on one thread as on two.
+  auto detections = [&](const fs::path& depth_dir, const std::string& threads) {
+    const auto out = testing::RunCommand(d.Args(pack, calib, images) + " --depth " + depth_dir.string() + " --depth-scale 0.1 " + threads);
+    EXPECT_EQ(out.exit_code, 0) << out.output;
+    auto lines = Lines(out.output, "detection");
+    for (auto& j : Lines(out.output, "frame")) lines.push_back(j);
+    for (auto& j : lines) j.erase("time_s");
+    return lines;
+  };
+  for (const fs::path& dir : {scene / "depth", d.dir / "erased"}) {
+    const auto one = detections(dir, "--threads 1");
+    EXPECT_EQ(one, detections(dir, "--threads 2 --frames-in-flight 2")) << dir;
+    EXPECT_GE(one.size(), 4u) << dir;  // the frame lines, and with the depth as rendered the detections
+  }
   // Bad depth input.
   auto expect = [&](const std::string& args, int code, const std::string& needle) {
     const auto bad = testing::RunCommand(args);

@@ -1140,6 +1140,26 @@ TEST(MatchRefinement, RivalsAreRefinedOnlyWhenTheKeptOneEndsUnsure) {
   p.score = kSureScore - 0.01;
   EXPECT_FALSE(KeptIsSure(p));
   EXPECT_TRUE(rivals[1].pose.camera_from_object.matrix() == lost.pose.camera_from_object.matrix());
+  // With a depth that sees the teapot 80 px beside where the image shows it, and the wall behind
+  // elsewhere: the sure kept one is refuted, and its rival there, which the depth agrees with, wins
+  // (though the image does not; no turns, which would move it on the empty background); with a
+  // depth of a wall far behind both (2 m: more than twice the teapot's distance), none does.
+  const float wall_m = float(z + 0.25);
+  cv::Mat beside = f.Render(moved(80)).depth;
+  beside.setTo(wall_m, beside == 0);
+  const DepthFrame there = MakeDepthFrame(beside), far_wall = MakeDepthFrame(cv::Mat(beside.size(), CV_32F, cv::Scalar(2.0f)));
+  rivals = {near, lost};
+  EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, false, {}, &there), 1u);
+  EXPECT_LT(CheckFreeSpace(rivals[1].points, rivals[1].pose.camera_from_object, k, there).share(), kSeenThroughShare);
+  rivals = {near, lost};
+  EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, false, {}, &far_wall), kRefuted);
+  // The depth that agrees with the kept one changes nothing.
+  cv::Mat seen = f.Render(truth).depth;
+  seen.setTo(wall_m, seen == 0);
+  const DepthFrame agrees = MakeDepthFrame(seen);
+  rivals = {near, lost};
+  EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, true, {}, &agrees), 0u);
+  EXPECT_TRUE(rivals[1].pose.camera_from_object.matrix() == lost.pose.camera_from_object.matrix());
 }
 
 TEST(MatchRefinement, RankingInTwoStagesGoesOnAsOneRefinementAndStopsOnlyTheFarBehind) {
