@@ -57,6 +57,7 @@ struct Options {
   std::string input, right;
   std::string depth;         // depth frames aligned with --input (an RGB-D camera)
   double depth_scale_mm = 1;  // millimetres per unit of 16-bit depth images
+  double depth_noise_mm = 0;  // the depth's noise at the objects' distance
   std::string calib_units = "m";
   SearchOptions search;
   double roll_min_deg = 0, roll_max_deg = 0;
@@ -95,6 +96,7 @@ nlohmann::json RunRecord(const Options& o) {
                   {"right", o.right},
                   {"depth", o.depth},
                   {"depth_scale", o.depth_scale_mm},
+                  {"depth_noise_mm", o.depth_noise_mm},
                   {"calib_units", o.calib_units},
                   {"bop", o.bop.string()},
                   {"overlay", o.overlay.string()},
@@ -446,7 +448,7 @@ int Run(const Options& o) {
     const auto start = std::chrono::steady_clock::now();
     if (undistorter) undistorter->Apply(&job->frame);  // here, not in the reading: frames in flight do it at once
     if (undistorter && !job->depth.empty()) undistorter->Apply(&job->depth, cv::INTER_NEAREST);
-    const DepthFrame depth = job->depth.empty() ? DepthFrame{} : MakeDepthFrame(job->depth);
+    const DepthFrame depth = job->depth.empty() ? DepthFrame{} : MakeDepthFrame(job->depth, kNearestDepthPx, o.depth_noise_mm / 1000);
     const cv::Mat& frame = job->frame;
     const cv::Mat& right_frame = job->right_frame;
     std::vector<Found>& found = job->found;
@@ -794,6 +796,9 @@ int main(int argc, char** argv) {
               app.add_option("--right", o->right, "right frames of a stereo pair (same kinds as --input)");
               app.add_option("--depth", o->depth, "depth frames aligned with --input (RGB-D: 16-bit PNGs, or 32-bit float TIFFs in metres)");
               app.add_option("--depth-scale", o->depth_scale_mm, "millimetres per unit of 16-bit depth images (BOP's depth_scale)")->capture_default_str();
+              app.add_option("--depth-noise", o->depth_noise_mm, "the depth's noise (mm, a standard deviation at the objects' distance): widens the test by twice it")
+                  ->capture_default_str()
+                  ->check(CLI::Range(0.0, 1000.0));
               app.add_option("--stereo-calib", o->stereo_calib, "the pair's extrinsics.yml (R T R1 R2 P1 P2 Q); --calib is then intrinsics.yml (M1 D1 M2 D2)");
               app.add_option("--calib-units", o->calib_units, "unit of T in --stereo-calib: m, cm or mm")->capture_default_str();
               app.add_option("--bop", o->bop, "also write the detections as BOP CSV (stereo poses when there are)");

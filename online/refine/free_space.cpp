@@ -29,9 +29,10 @@ double DensestRatio(std::vector<double>* r, double lo, double hi) {
 }
 }  // namespace
 
-DepthFrame MakeDepthFrame(const cv::Mat& depth_m, int radius_px) {
+DepthFrame MakeDepthFrame(const cv::Mat& depth_m, int radius_px, double noise_m) {
   if (depth_m.type() != CV_32FC1) throw InputError("a depth map must be one channel of 32-bit floats");
   DepthFrame out;
+  out.noise_m = noise_m;
   out.depth = depth_m.clone();
   out.depth.forEach<float>([](float& v, const int*) {
     if (!(v > 0) || !std::isfinite(v)) v = 0;
@@ -48,6 +49,7 @@ DepthFrame MakeDepthFrame(const cv::Mat& depth_m, int radius_px) {
 FreeSpace CheckFreeSpace(const std::vector<EdgePoint>& points, const Eigen::Isometry3d& pose, const CameraIntrinsics& k, const DepthFrame& depth,
                          const FreeSpaceOptions& options) {
   FreeSpace out;
+  const double margin_m = options.margin_m + 2 * depth.noise_m;
   std::vector<double> model_z, measured, ratios;
   model_z.reserve(points.size());
   measured.reserve(points.size());
@@ -63,7 +65,7 @@ FreeSpace CheckFreeSpace(const std::vector<EdgePoint>& points, const Eigen::Isom
     model_z.push_back(c.z());
     measured.push_back(d);
     const float own = depth.depth.at<float>(y, x);
-    if (own > 0 && own <= d * (1 + options.margin_share) + options.margin_m) ratios.push_back(own / c.z());
+    if (own > 0 && own <= d * (1 + options.margin_share) + margin_m) ratios.push_back(own / c.z());
   }
   out.tested = int(model_z.size());
   if (out.tested == 0) return out;
@@ -73,7 +75,7 @@ FreeSpace CheckFreeSpace(const std::vector<EdgePoint>& points, const Eigen::Isom
   out.scale = options.scale > 0 ? options.scale : DensestRatio(&ratios, options.scale_min, options.scale_max);
   for (std::size_t i = 0; i < model_z.size(); ++i) {
     const double z = out.scale * model_z[i];
-    if (measured[i] > z * (1 + options.margin_share) + options.margin_m) out.seen_through++;
+    if (measured[i] > z * (1 + options.margin_share) + margin_m) out.seen_through++;
   }
   return out;
 }

@@ -26,19 +26,27 @@ namespace protofind {
 // pixel, the nearest (smallest) known depth within kNearestDepthPx (a square window), 0 where the
 // window has none: a model edge point on the object's outline sits on the boundary between the
 // object and what is behind it, and the window lets it see the object's side.
+// `noise_m`: the depth's noise (a standard deviation, at the objects' distance), twice which
+// widens the test's margin (FreeSpaceOptions::margin_m).
 struct DepthFrame {
   cv::Mat depth, nearest;
+  double noise_m = 0;
   bool empty() const { return depth.empty(); }
 };
 constexpr int kNearestDepthPx = 2;
 // InputError unless `depth_m` is one channel of 32-bit floats; non-finite or negative values are unknown.
-DepthFrame MakeDepthFrame(const cv::Mat& depth_m, int radius_px = kNearestDepthPx);
+DepthFrame MakeDepthFrame(const cv::Mat& depth_m, int radius_px = kNearestDepthPx, double noise_m = 0);
 
 struct FreeSpaceOptions {
   // A point is seen through when the measured depth exceeds its own (scaled) by more than this
   // much plus `margin_share` of it. A mug's handle stands 2-3 cm off its body: turned towards the
   // camera it hides the body that the frame sees, by that much. On the recall bench's hidden sets
-  // with the renderer's depth, the true poses had no point seen through at 8 mm + 0.5%.
+  // with the renderer's depth, the true poses had no point seen through at 8 mm + 0.5%; with
+  // Gaussian noise of 1.5 and 4 mm at 0.7 m (0.003 and 0.008 z^2) and half the pixels by a depth
+  // edge lost, recall summed 3.690 -> 3.680 / 3.679 for 17.3 -> 18.7 / 17.9 false positives per
+  // 100 frames; at 1 cm (0.02 z^2) 3.553 (the teapot 0.953 -> 0.850: its true poses seen through),
+  // and with that noise stated (DepthFrame::noise_m, of which twice comes to the margin: 28 mm)
+  // 3.613 for 26.7 false positives (without depth: 3.584, 35.0).
   double margin_m = 0.008;
   double margin_share = 0.005;
   // The object's size over the model's (the pose's depths times it are the object's); 0: measured

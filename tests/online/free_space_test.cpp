@@ -74,6 +74,11 @@ TEST(FreeSpace, APoseWhereTheDepthSeesTheWallBehindItIsSeenThroughAndTheTrueOneN
   EXPECT_GT(beside.share(), 0.2);  // its right edge is off the image, untested
   EXPECT_LT(beside.share(), 0.6);
   EXPECT_EQ(beside.scale, 1);
+  // A plate 3% smaller 1.5 cm in front of where the depth sees this one (its image the same):
+  // seen through, unless the depth's noise is stated as 5 mm (the margin 8 mm + twice that).
+  const double nearer = s.plate_z - 0.015, size = nearer / s.plate_z;
+  EXPECT_EQ(CheckFreeSpace(s.Points(size), s.At(0, nearer), s.k, depth, true_size).share(), 1.0);
+  EXPECT_EQ(CheckFreeSpace(s.Points(size), s.At(0, nearer), s.k, MakeDepthFrame(s.Depth(), kNearestDepthPx, 0.005), true_size).seen_through, 0);
   // Behind the wall it is hidden by it: nothing is seen through.
   EXPECT_EQ(CheckFreeSpace(s.Points(), s.At(0, 1.0), s.k, depth, true_size).seen_through, 0);
 }
