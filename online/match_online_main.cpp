@@ -351,6 +351,7 @@ int Run(const Options& o) {
   if (!o.depth.empty()) {
     if (!o.right.empty() || o.side_by_side) throw UsageError("--depth goes with a single camera, not with a stereo pair (--right, --side-by-side)");
     if (!(o.depth_scale_mm > 0)) throw UsageError("--depth-scale must be above 0, not " + std::to_string(o.depth_scale_mm));
+    if (!o.refine) throw UsageError("--depth tests the refined poses: it does not go with --no-refine");
     depth_frames = std::make_unique<FrameSource>(o.depth, true, FrameKind::kDepth);
   }
   const double units_per_metre = o.calib_units == "m" ? 1.0 : o.calib_units == "cm" ? 100.0 : o.calib_units == "mm" ? 1000.0 : 0.0;

@@ -289,6 +289,7 @@ TEST(MatchOnline, DepthFramesKeepWhatAgreesWithThemAndRefuteWhatTheySeeThrough) 
   expect(d.Args(pack, calib, images) + " --depth " + (d.dir / "no_depth").string(), 3, "no_depth");
   expect(d.Args(pack, calib, images) + depth + " --depth-scale 0", 2, "--depth-scale");
   expect(d.Args(pack, calib, images) + depth + " --depth-noise -1", 2, "--depth-noise");
+  expect(d.Args(pack, calib, images) + depth + " --no-refine", 2, "--no-refine");
   expect(d.Args(pack, calib, images) + depth + " --right " + images + " --stereo-calib " + calib, 2, "--depth");
   cv::Mat small(240, 320, CV_16U, cv::Scalar(5000));
   fs::create_directories(d.dir / "small_depth");
