@@ -128,6 +128,7 @@ struct Found {
   RefinedMatch rm;
   StereoScale sc;
   std::optional<RefinedPose> right_mono;
+  std::optional<FreeSpace> depth;  // with --depth: the reported pose against the frame's depth
   bool tracked = false;  // found by the narrowed (tracking) search
 };
 
@@ -527,6 +528,7 @@ int Run(const Options& o) {
           out[c] = refined[winner == kRefuted ? chosen[c] : winner];
           out[c].rm = std::move(rm);
           if (winner == kRefuted) out[c].rm.pose.score = -1;
+          if (winner != kRefuted && !depth.empty()) out[c].depth = CheckFreeSpace(out[c].rm.points, out[c].rm.pose.camera_from_object, packs[pi]->camera, depth);
         });
         // Boxes of the edge points at the refined poses; two matches of one model that converged
         // onto one object (their search boxes overlapped too little for the overlap test) keep
@@ -634,6 +636,11 @@ int Run(const Options& o) {
       } else if (stereo) {
         line["stereo"] = nullptr;  // the object was not found again in the right image
         line["stereo_failure"] = sc.failure;
+      }
+      if (const auto& fs = found[fi].depth) {
+        // The object's size over the model's as the depth measures it, and the share of the
+        // points it sees through (at most kSeenThroughShare); the pose stays the monocular one.
+        line["depth"] = {{"scale", fs->scale}, {"seen_through", fs->share()}, {"tested", fs->tested}};
       }
       std::cout << JsonText(line) << "\n";
       Detection d;

@@ -18,6 +18,7 @@
 #include "common/random.h"
 #include "formats/mesh_io.h"
 #include "offline/database/kitchen.h"
+#include "online/refine/match_refinement.h"
 #include "distortion_util.h"
 #include "test_util.h"
 
@@ -247,6 +248,11 @@ TEST(MatchOnline, DepthFramesKeepWhatAgreesWithThemAndRefuteWhatTheySeeThrough) 
     return frames;
   };
   EXPECT_GE(at_truth(r.output).size(), 3u) << r.output;
+  for (const auto& j : Lines(r.output, "detection")) {  // the depth's view of each: the model's size, nothing seen through
+    ASSERT_TRUE(j.contains("depth")) << j.dump();
+    EXPECT_NEAR(j["depth"]["scale"].get<double>(), 1.0, 0.03) << j.dump();
+    EXPECT_LE(j["depth"]["seen_through"].get<double>(), kSeenThroughShare) << j.dump();
+  }
   const auto frames = Lines(r.output, "frame");
   ASSERT_FALSE(frames.empty());
   EXPECT_NE(frames[0]["depth_source"].get<std::string>().find("depth/000000.png"), std::string::npos) << frames[0].dump();
@@ -279,6 +285,21 @@ TEST(MatchOnline, DepthFramesKeepWhatAgreesWithThemAndRefuteWhatTheySeeThrough) 
     EXPECT_EQ(one, detections(dir, "--threads 2 --frames-in-flight 2")) << dir;
     EXPECT_GE(one.size(), 4u) << dir;  // the frame lines, and with the depth as rendered the detections
   }
+  // The pitcher 1.2 times its model: matched at the model's size (1.2 times too near), the depth
+  // measures its size.
+  std::string range = kRange;
+  range.replace(range.find("distance_min_m: 0.45"), 20, "distance_min_m: 0.56");
+  range.replace(range.find("distance_max_m: 0.6"), 19, "distance_max_m: 0.64");
+  WriteFileAtomic(d.dir / "far_depth.yaml", range);
+  auto big = testing::RunCommand(d.pf + "render-scenes --models " + (d.dir / "manifest.json").string() + " --pose-range " + (d.dir / "far_depth.yaml").string() +
+                                 " --out " + (d.dir / "larger").string() + " --frames 3 --clutter 1 --scale-range 1.2 1.2 --max-offset 0.15");
+  ASSERT_EQ(big.exit_code, 0) << big.output;
+  big = testing::RunCommand(d.Args(pack, (d.dir / "larger/calibration/camera.yml").string(), (d.dir / "larger/test/000001/rgb").string()) + " --depth " +
+                            (d.dir / "larger/test/000001/depth").string() + " --depth-scale 0.1");
+  ASSERT_EQ(big.exit_code, 0) << big.output;
+  const auto larger = Lines(big.output, "detection");
+  EXPECT_GE(larger.size(), 2u) << big.output;
+  for (const auto& j : larger) EXPECT_NEAR(j["depth"]["scale"].get<double>(), 1.2, 0.03) << j.dump();
   // Bad depth input.
   auto expect = [&](const std::string& args, int code, const std::string& needle) {
     const auto bad = testing::RunCommand(args);
