@@ -637,10 +637,10 @@ int Run(const Options& o) {
         line["stereo"] = nullptr;  // the object was not found again in the right image
         line["stereo_failure"] = sc.failure;
       }
-      if (const auto& fs = found[fi].depth) {
+      if (const auto& seen = found[fi].depth) {
         // The object's size over the model's as the depth measures it, and the share of the
         // points it sees through (at most kSeenThroughShare); the pose stays the monocular one.
-        line["depth"] = {{"scale", fs->scale}, {"seen_through", fs->share()}, {"tested", fs->tested}};
+        line["depth"] = {{"scale", seen->scale}, {"seen_through", seen->share()}, {"tested", seen->tested}};
       }
       std::cout << JsonText(line) << "\n";
       Detection d;
