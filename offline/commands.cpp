@@ -237,6 +237,8 @@ Command RenderScenesCommand(const std::string& cl) {
             app.add_option("--scale-range", *scales, "true size / model size, drawn per model: MIN MAX")->expected(2);
             app.add_option("--noise", o->noise, "camera noise, standard deviation (share of full scale)")->capture_default_str();
             app.add_option("--blur", o->blur_px, "Gaussian blur, pixels")->capture_default_str();
+            app.add_option("--depth-noise", o->depth_noise, "also depth_sensor/: an RGB-D camera's depth, noise of this times z^2 (m) and pixels by depth edges lost")
+                ->capture_default_str();
             app.add_option("--max-offset", o->max_offset, "object's image position: up to this share of the image from the centre")->capture_default_str();
             return [o, size, scales, cl] {
               if (!size->empty()) {

@@ -2,14 +2,16 @@
 # Detection recall of match-online (issue 6's figure): generated kitchen models (by default a
 # mug, a teapot and a pitcher) and the YCB mug (when ../shared/data is there) at their true size on a table at 0.5-0.9 m among clutter (monocular:
 # the size is given), once unoccluded and once with an occluder hiding up to 25% of the target;
-# match-online with its defaults, with the renderer's depth as an RGB-D camera's (--depth) and with
-# --no-up-turns, judged by eval at MSPD <= 10 px, with the false positives per 100 frames.
+# match-online with its defaults, with the depth of an RGB-D camera (--depth: the renderer's with
+# noise, depth_sensor/) and with --no-up-turns, judged by eval at MSPD <= 10 px, with the false
+# positives per 100 frames.
 #   scripts/recall_bench.sh [OUT_DIR] [FRAMES] [CLASS...]   (defaults: recall-bench-output 30 mug teapot pitcher)
 #   PROTOFIND_RECALL_SEED  the scenes' seed (default 7; the 90-frame sets of the issue notes: 11;
 #                          the matcher's settings were tuned on those two: for figures it has not
 #                          seen, another seed, as session 19's 300-frame sets of seeds 23 and 31)
 #   PROTOFIND_RECALL_OCCLUSIONS  the occluder's largest shares, one set each (default "0 0.25")
 #   PROTOFIND_RECALL_DEFAULTS_ONLY=1  match-online with its defaults only (not also --depth and --no-up-turns)
+#   PROTOFIND_RECALL_DEPTH_NOISE  render-scenes --depth-noise for the RGB-D depth (default 0.003: 1.5 mm at 0.7 m)
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${PROTOFIND_BUILD_DIR:-$root/build}
@@ -31,14 +33,14 @@ for model in "${models[@]}"; do
   for occlusion in ${PROTOFIND_RECALL_OCCLUSIONS:-0 0.25}; do
     set_dir="$dir/occlusion_$occlusion"
     "$pf" --log-level warn render-scenes --models "$model" --pose-range "$out/range.yaml" --out "$set_dir" --frames "$frames" --seed "${PROTOFIND_RECALL_SEED:-7}" \
-      --clutter 3 --occlusion "$occlusion" --scale-range 1 1 >/dev/null
+      --clutter 3 --occlusion "$occlusion" --scale-range 1 1 --depth-noise "${PROTOFIND_RECALL_DEPTH_NOISE:-0.003}" >/dev/null
     echo "== $name: $frames frames at 0.5-0.9 m, occluder hiding up to $occlusion of the target"
     variants=("" "--depth" "--no-up-turns")
     [[ ${PROTOFIND_RECALL_DEFAULTS_ONLY:-0} == 1 ]] && variants=("")
     for flags in "${variants[@]}"; do
       args=$flags
-      # The renderer's depth: 16-bit PNGs in units of its scene_camera.json's depth_scale (0.1 mm).
-      [[ $flags == --depth ]] && args="--depth $set_dir/test/000001/depth --depth-scale 0.1"
+      # The sensor's depth: 16-bit PNGs in units of scene_camera.json's depth_scale (0.1 mm).
+      [[ $flags == --depth ]] && args="--depth $set_dir/test/000001/depth_sensor --depth-scale 0.1"
       "$mo" --log-level warn --packs "$dir/pack.h5" --calib "$set_dir/calibration/camera.yml" --input "$set_dir/test/000001/rgb" \
         --obj-id 1 $args > "$set_dir/det$flags.jsonl"
       echo "match-online ${flags:-(defaults)}:"

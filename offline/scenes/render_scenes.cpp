@@ -42,6 +42,7 @@ void RenderScenesOptions::Check() const {
   if (!(scale_min > 0 && scale_max >= scale_min && scale_max < 10)) throw UsageError("--scale-range: needs 0 < min <= max < 10");
   if (!(noise >= 0 && noise < 0.5)) throw UsageError("--noise: must be in [0, 0.5)");
   if (!(blur_px >= 0 && blur_px < 10)) throw UsageError("--blur: must be in [0, 10) pixels");
+  if (!(depth_noise >= 0 && depth_noise < 0.1)) throw UsageError("--depth-noise: must be in [0, 0.1) (metres of standard deviation at 1 m)");
   if (!(max_offset >= 0 && max_offset <= 0.45)) throw UsageError("--max-offset: must be in [0, 0.45]");
 }
 
@@ -126,6 +127,26 @@ nlohmann::json RowMajor(const Eigen::Matrix3d& m) {
   return j;
 }
 
+
+// The exact depth (metres) as an RGB-D camera writes it (RenderScenesOptions::depth_noise), in
+// units of `scale` mm, 16-bit.
+cv::Mat SensorDepth(const cv::Mat& depth_m, double noise, std::uint64_t seed, double scale_mm) {
+  cv::Mat high, low;
+  cv::dilate(depth_m, high, cv::Mat());
+  cv::erode(depth_m, low, cv::Mat());
+  cv::RNG rng(seed);
+  cv::Mat out(depth_m.size(), CV_16U, cv::Scalar(0));
+  for (int y = 0; y < depth_m.rows; ++y) {
+    for (int x = 0; x < depth_m.cols; ++x) {
+      const double z = depth_m.at<float>(y, x);
+      const bool by_edge = high.at<float>(y, x) - low.at<float>(y, x) > 0.02;
+      const double lose = rng.uniform(0.0, 1.0), n = rng.gaussian(1.0);  // drawn for every pixel: the same noise whatever is lost
+      if (z <= 0 || (by_edge && lose < 0.5)) continue;
+      out.at<std::uint16_t>(y, x) = cv::saturate_cast<std::uint16_t>((z + noise * z * z * n) * 1000 / scale_mm);
+    }
+  }
+  return out;
+}
 
 // Linear colour -> what a camera writes: blur, noise, gamma, 8 bit.
 cv::Mat Develop(const cv::Mat& linear, const RenderScenesOptions& o, std::uint64_t seed, bool grey) {
@@ -220,6 +241,7 @@ RenderScenesSummary RenderScenes(const RenderScenesOptions& o, const std::string
   const fs::path scene_dir = o.out / "test" / "000001";
   const std::string image_kind = o.grey ? "gray" : "rgb";
   for (const std::string& sub : {image_kind, std::string("depth"), std::string("mask_visib")}) EnsureDirectory(scene_dir / sub);
+  if (o.depth_noise > 0) EnsureDirectory(scene_dir / "depth_sensor");
   if (o.stereo) {
     for (const std::string& sub : {image_kind + "_right", std::string("depth_right"), std::string("mask_visib_right")}) EnsureDirectory(scene_dir / sub);
   }
@@ -391,6 +413,9 @@ RenderScenesSummary RenderScenes(const RenderScenesOptions& o, const std::string
     cv::Mat depth16;
     left.depth.convertTo(depth16, CV_16U, 1000.0 / kDepthScale);
     WritePng(scene_dir / "depth" / (std::string(stem) + ".png"), depth16);
+    if (o.depth_noise > 0) {
+      WritePng(scene_dir / "depth_sensor" / (std::string(stem) + ".png"), SensorDepth(left.depth, o.depth_noise, o.seed * 131 + std::uint64_t(frame), kDepthScale));
+    }
     const cv::Mat visible = left.ids == target_id;
     WritePng(scene_dir / "mask_visib" / (std::string(stem) + "_000000.png"), visible);
     if (o.stereo) {
@@ -437,7 +462,7 @@ RenderScenesSummary RenderScenes(const RenderScenesOptions& o, const std::string
   nlohmann::json made = {{"format", "protofind-scenes"}, {"format_version", 1}, {"tool_version", kVersion}, {"command_line", command_line},
                          {"seed", o.seed}, {"frames", o.frames}, {"stereo", o.stereo}, {"baseline_m", o.baseline_m},
                          {"pose_range", range.ToJson()}, {"camera", cam.ToJson()}, {"clutter", o.clutter}, {"occlusion", o.occlusion},
-                         {"scale_range", {o.scale_min, o.scale_max}}, {"noise", o.noise}, {"blur_px", o.blur_px}};
+                         {"scale_range", {o.scale_min, o.scale_max}}, {"noise", o.noise}, {"blur_px", o.blur_px}, {"depth_noise", o.depth_noise}};
   if (!o.pose_range.empty()) made["pose_range_sha256"] = Sha256File(o.pose_range);
   WriteFileAtomic(o.out / "made_with.json", JsonText(made, 1) + "\n");
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

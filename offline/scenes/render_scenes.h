@@ -44,6 +44,10 @@ struct RenderScenesOptions {
   double noise = 0.01;                // camera noise, standard deviation in units of full scale
   double blur_px = 0.6;               // Gaussian blur, standard deviation in pixels
   double max_offset = 0.25;           // the object's image position, up to this share of the image from the centre
+  // > 0: also depth_sensor/, the depth as an RGB-D camera gives it: Gaussian noise of this
+  // standard deviation times z^2 (metres; 0.003: 1.5 mm at 0.7 m), and half the pixels beside a
+  // depth edge (over 2 cm within 3 x 3) lost. depth/ stays exact (eval reads it).
+  double depth_noise = 0;
   void Check() const;
 };
 

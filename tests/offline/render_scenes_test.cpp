@@ -4,6 +4,7 @@
 
 #include <opencv2/core/persistence.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "common/error.h"
 #include "common/files.h"
@@ -172,6 +173,60 @@ TEST(RenderScenes, SameSeedSameFramesAndOcclusionHides) {
   const auto s = RenderScenes(b.options, "test");
   EXPECT_NE(ReadFileBytes(a.options.out / "test/000001/scene_gt.json"), ReadFileBytes(b.options.out / "test/000001/scene_gt.json"));
   EXPECT_LT(s.mean_visible, 0.95) << "an occluder of up to 70% hides some of the target";
+}
+
+// depth_sensor/: the exact depth with noise of depth_noise z^2 and pixels beside depth edges lost;
+// the same bytes for the same seed; depth/ as without it.
+TEST(RenderScenes, SensorDepthIsTheExactOneWithNoiseAndHolesAtEdges) {
+  Scenes a, b;
+  a.options.frames = b.options.frames = 2;
+  a.options.stereo = b.options.stereo = false;
+  a.options.depth_noise = 0.005;
+  b.options.out = b.dir / "bop";
+  RenderScenes(a.options, "test");
+  RenderScenes(b.options, "test");
+  EXPECT_FALSE(fs::exists(b.options.out / "test/000001/depth_sensor"));
+  EXPECT_EQ(ReadFileBytes(a.options.out / "test/000001/depth/000001.png"), ReadFileBytes(b.options.out / "test/000001/depth/000001.png"));
+  const cv::Mat exact = cv::imread((a.options.out / "test/000001/depth/000001.png").string(), cv::IMREAD_ANYDEPTH);
+  const cv::Mat sensor = cv::imread((a.options.out / "test/000001/depth_sensor/000001.png").string(), cv::IMREAD_ANYDEPTH);
+  ASSERT_EQ(sensor.type(), CV_16UC1);
+  ASSERT_EQ(sensor.size(), exact.size());
+  cv::Mat e, hi, lo;
+  exact.convertTo(e, CV_32F, 1e-4);  // metres (0.1 mm units)
+  cv::dilate(e, hi, cv::Mat());
+  cv::erode(e, lo, cv::Mat());
+  double sum2 = 0;
+  int flat = 0, edge = 0, lost_at_edges = 0, lost_elsewhere = 0;
+  for (int y = 0; y < e.rows; ++y)
+    for (int x = 0; x < e.cols; ++x) {
+      const float z = e.at<float>(y, x);
+      if (z <= 0) continue;
+      const bool by_edge = hi.at<float>(y, x) - lo.at<float>(y, x) > 0.02;
+      const double s = sensor.at<std::uint16_t>(y, x) * 1e-4;
+      if (by_edge) {
+        edge++;
+        lost_at_edges += s == 0;
+      } else if (s == 0) {
+        lost_elsewhere++;
+      } else {
+        const double n = (s - z) / (0.005 * z * z);
+        sum2 += n * n;
+        flat++;
+      }
+    }
+  ASSERT_GT(flat, 10000);
+  EXPECT_NEAR(std::sqrt(sum2 / flat), 1.0, 0.05);  // the noise in units of its sigma
+  ASSERT_GT(edge, 100);
+  EXPECT_NEAR(double(lost_at_edges) / edge, 0.5, 0.1);
+  EXPECT_EQ(lost_elsewhere, 0);
+  Scenes c;
+  c.options.frames = 2;
+  c.options.stereo = false;
+  c.options.depth_noise = 0.005;
+  RenderScenes(c.options, "test");
+  EXPECT_EQ(ReadFileBytes(a.options.out / "test/000001/depth_sensor/000001.png"), ReadFileBytes(c.options.out / "test/000001/depth_sensor/000001.png"));
+  c.options.depth_noise = 0.2;
+  EXPECT_THROW(c.options.Check(), Error);
 }
 
 TEST(RenderScenes, BadInputIsRefused) {
