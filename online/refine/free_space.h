@@ -8,8 +8,9 @@
 // in front of it, which hides the handle. A point of the model is "seen through" when the depth
 // the frame measures at its pixel lies clearly behind it.
 //
-// The depth is a map aligned with the (undistorted, rectified) left frame: from an RGB-D camera
-// (match-online --depth) or from the stereo pair's disparity. The pose may be at the model's size
+// The depth is a map aligned with the (undistorted) frame, from an RGB-D camera (match-online
+// --depth); a stereo pair's would do as well where it holds (OpenCV's semi-global matching did not
+// on the recall bench's plain mugs: see the issue notes). The pose may be at the model's size
 // rather than the object's (a monocular match): the points' depths are scaled to the measured ones
 // first, so that only the shape's depths are compared.
 #include <Eigen/Geometry>
@@ -61,9 +62,9 @@ struct FreeSpaceOptions {
 };
 
 struct FreeSpace {
-  int tested = 0;       // points inside the image with a known depth
-  int seen_through = 0; // of those, where the measured surface lies behind the point
-  double scale = 1;     // measured over model depth where most tested points agree (see CheckFreeSpace)
+  int tested = 0;        // points inside the image with a known depth
+  int seen_through = 0;  // of those, where the measured surface lies behind the point
+  double scale = 1;      // measured over model depth where most tested points agree (see CheckFreeSpace)
   double share() const { return tested > 0 ? double(seen_through) / tested : 0; }
 };
 
