@@ -223,11 +223,11 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
 // 0.08 (the first agreeing turn by its subset, unsettled): 3.644 against 3.640 / 3.624 / 3.610
 // recall summed (seed 31), 14.4 against 16.3 / 21.3 / 24.0 false positives; the window
 // (kNearestDepthPx) 2 against 3 / 4: 3.644 / 3.637 / 3.624. Keeping a pose no turn beats by less
-// than 0.05 in score when it is seen through by at most 5% or 10%: fewer found, more false.
+// than 0.05 in score when it is seen through by at most 5% or 10%: fewer found, more false; 12
+// refined or turns every 6 degrees: 3.686 / 3.687 against 3.690 (seed 31), no fewer false.
 constexpr double kSeenThroughShare = 0.01;
 constexpr int kDepthTurnDeg = 8;
 constexpr std::size_t kDepthTurnsRefined = 8;
-constexpr int kDepthTries = 8;
 bool ReconcileWithDepth(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, const DepthFrame& depth,
                         RefinedMatch* r);
 
