@@ -136,6 +136,41 @@ print(f'  VSD compares the surface seen):')
 PY
 "$pf" eval --gt "$out/scene" --detections "$out/detections_scene_model.jsonl" --min-visible 0.1 | sed 's/^/  /' | tail -6 | grep -v "time per frame"
 echo
+echo "== 8. match-online as an RGB-D camera would run it: the left frames and the scene's depth (--depth)"
+# The depth refutes the poses it sees through (a model placed on clutter, a mug turned with its
+# handle where the table is seen) and measures each object's size against its model's.
+"$build/online/match-online" --log-level warn --packs "$out/mug_views.h5" --calib "$out/scene/calibration/camera.yml" \
+  --input "$out/scene/test/000001/rgb" --depth "$out/scene/test/000001/depth" --depth-scale 0.1 --num-matches 3 --obj-id 1 > "$out/detections_depth.jsonl"
+python3 - "$out" <<'PY'
+import json, sys
+out = sys.argv[1]
+lines = [json.loads(l) for l in open(out + "/detections_depth.jsonl")]
+gt = json.load(open(out + "/scene/test/000001/scene_gt.json"))
+cams = json.load(open(out + "/scene/test/000001/scene_camera.json"))
+true_scale = next(iter(json.load(open(out + "/scene/models/models_info.json")).values())).get("model_scale", 1.0)
+scene_model = json.load(open(out + "/scene_model.json"))["models"][0]["name"]
+at_place, scales = 0, []
+for f in (l for l in lines if l["type"] == "frame"):
+    t = gt[str(f["im_id"])][0]["cam_t_m2c"]
+    K = cams[str(f["im_id"])]["cam_K"]
+    u, v = K[0] * t[0] / t[2] + K[2], K[4] * t[1] / t[2] + K[5]
+    if f["hypotheses"]:
+        x, y, w, h = f["hypotheses"][0]["box"]
+        at_place += x <= u <= x + w and y <= v <= y + h
+        second = f["hypotheses"][1]["belief"] if len(f["hypotheses"]) > 1 else 0
+        print(f'  frame {f["im_id"]}: {f["detections"]} detections; object 1 belief {f["hypotheses"][0]["belief"]:.2f}, the next {second:.2f}')
+    # The scene model's detection at the mug (its match within 40 px of the true centre), if any.
+    mine = [d for d in lines if d["type"] == "detection" and d["frame"] == f["frame"] and d["model"] == scene_model
+            and (d["x_px"] - u) ** 2 + (d["y_px"] - v) ** 2 < 40 ** 2]
+    if mine:
+        scales.append(max(mine, key=lambda d: d["score"])["depth"]["scale"])
+summary = next(l for l in lines if l["type"] == "summary")
+print(f'  the chosen object is the mug in {at_place} of {summary["frames"]} frames; {summary["wall_time_per_frame_s"]*1000:.0f} ms per frame')
+if scales:
+    print(f'  the scene model\'s size as the depth measures it, where it found the mug: {", ".join(f"{s:.3f}" for s in scales)} x its model '
+          f'(true: {true_scale:.3f})')
+PY
+echo
 echo "== outputs"
 echo "  database:      $out/database (truth in truth.json)"
 echo "  fetched:       $out/fetched/manifest.json"
@@ -146,5 +181,5 @@ echo "  side-by-side:  $out/morphs.png"
 echo "  view pack:     $out/mug_views.h5 (h5dump -H shows its layout)"
 echo "  view pictures: $out/views_debug/ (kept edge samples green, hidden ones red)"
 echo "  scene:         $out/scene/test/000001/rgb/ (left), rgb_right/ (right), scene_gt.json; calibration in $out/scene/calibration/"
-echo "  detections:    $out/detections.jsonl (JSON lines), $out/detections.csv (BOP)"
+echo "  detections:    $out/detections.jsonl (JSON lines), $out/detections.csv (BOP); with depth: $out/detections_depth.jsonl"
 echo "  overlays:      $out/overlay/ (matched model edges over each frame)"

@@ -477,9 +477,9 @@ bool ReconcileWithDepth(const SearchModels& models, int model, const GradientLev
     t.pose = RefinePose(t.points, level, k, t.pose.camera_from_object);
     RefineFromNearestViews(models, model, level, k, &t);
     SettleUpAngle(models, model, level, k, &t);
+    Polish(level, k, &t);  // the pose reported is the polished one: tested as such (a small, far mug's polish can slide its handle off)
     if (!agrees(t.points, t.pose.camera_from_object)) continue;
     *r = std::move(t);
-    Polish(level, k, r);
     return true;
   }
   return false;

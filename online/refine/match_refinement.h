@@ -207,9 +207,10 @@ void RefineKeptMatch(const SearchModels& models, int model, const GradientLevel&
 // or in front of its body, where the frame sees the table or the body behind) is turned about its
 // up axis all round in kDepthTurnDeg steps and raced (RaceTurns: placed sideways, ranked by fit,
 // the kDepthTurnsRefined best and the unturned pose refined on a subset); best subset score first,
-// each is refined on all its points, from its nearest views and settled (SettleUpAngle: a turn
-// 4 degrees off a teapot's true angle is still seen through at its spout), and the first that the
-// depth does not see through replaces the pose. False when none does: no pose of the model there
+// each is refined on all its points, from its nearest views, settled (SettleUpAngle: a turn
+// 4 degrees off a teapot's true angle is still seen through at its spout) and polished, and the
+// first that the depth does not see through replaces the pose (`r` is a polished pose, as
+// RefineKeptMatch leaves it). False when none does: no pose of the model there
 // agrees with the depth (a place of clutter the model fits, or a view of another object).
 // Measured on the recall bench's fresh 300-frame hidden sets (seeds 31 / 23) with the renderer's
 // depth (and a refuted detection's rivals tried, RefineKeptRivals): recall of the YCB mug,
