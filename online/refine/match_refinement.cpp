@@ -246,6 +246,16 @@ std::vector<std::size_t> ScoreOrder(const std::vector<RefinedMatch>& turns) {
   return order;
 }
 
+// A raced turn (its view and start pose, the view's roll) refined on all its points with
+// `options`, then from its nearest views: how a turn that might win is refined before it is
+// compared (TurnRound, ReconcileWithDepth).
+void RefineOnAllPoints(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, double roll, RefinedMatch* t,
+                       const RefineOptions& options = {}) {
+  t->points = ViewEdgePoints(models.models[std::size_t(model)].levels.front().views[std::size_t(t->view)], roll);
+  t->pose = RefinePose(t->points, level, k, t->pose.camera_from_object, options);
+  RefineFromNearestViews(models, model, level, k, t, options);
+}
+
 // The race of a round of turns (TurnRound) and of SettleUpAngle's angles: the pose of `from` moved
 // by each of `object_turns` about the centre its view looks at (object frame), the view nearest to
 // it taken, and placed sideways (within TurnReachPx of `from`) where kTurnFitPoints of its edge
@@ -296,7 +306,6 @@ TurnRace RaceTurns(const SearchModels& models, int model, const GradientLevel& l
 // score of `r` as the round found it (-1 when none was refined).
 bool TurnRound(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r,
                const std::vector<ObjectTurn>& object_turns, const RefineOptions& options, double* near_gap) {
-  const auto& views = models.models[std::size_t(model)].levels.front().views;
   // Each turn placed sideways where an even subset of its edge points (kTurnFitPoints) fits best
   // (the turn is about the middle of the bounding box, which a handle pulls off the body's axis,
   // so a turned body lands beside the image's). The few that fit best there are refined on a
@@ -323,9 +332,7 @@ bool TurnRound(const SearchModels& models, int model, const GradientLevel& level
     // A turn that scores well under the pose as it is (on its subset: within a few hundredths
     // of the score on all points) would lose: not refined further.
     if (turn.pose.score + kTurnShortfall < r->pose.score) return false;
-    turn.points = ViewEdgePoints(views[std::size_t(turn.view)], race.rolls[order[attempt]]);
-    turn.pose = RefinePose(turn.points, level, k, turn.pose.camera_from_object, options);
-    RefineFromNearestViews(models, model, level, k, &turn, options);
+    RefineOnAllPoints(models, model, level, k, race.rolls[order[attempt]], &turn, options);
     if (attempt == 0 ? TurnReplaces(turn, *r) : turn.pose.score > r->pose.score) {
       *r = std::move(turn);
       return true;
@@ -392,7 +399,6 @@ void RefineTurns(const SearchModels& models, int model, const GradientLevel& lev
 }
 
 void SettleUpAngle(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, RefinedMatch* r) {
-  const auto& views = models.models[std::size_t(model)].levels.front().views;
   // Every angle raced as a round's turns are (0, the pose as it stands, placed the same way), the
   // best few and 0 refined briefly.
   std::vector<ObjectTurn> angles;
@@ -406,11 +412,9 @@ void SettleUpAngle(const SearchModels& models, int model, const GradientLevel& l
   if (angles[best].none() || race.turns[best].pose.score < race.turns[unturned].pose.score + kSettleLead) return;
   RefinedMatch t;
   double roll = 0;
-  const Eigen::Isometry3d& start = race.turns[best].pose.camera_from_object;
-  t.view = NearestView(models, model, start, &roll);
-  t.points = ViewEdgePoints(views[std::size_t(t.view)], roll);
-  t.pose = RefinePose(t.points, level, k, start);
-  RefineFromNearestViews(models, model, level, k, &t);
+  t.pose.camera_from_object = race.turns[best].pose.camera_from_object;
+  t.view = NearestView(models, model, t.pose.camera_from_object, &roll);
+  RefineOnAllPoints(models, model, level, k, roll, &t);
   if (t.pose.score > r->pose.score + kSettleLead) *r = std::move(t);
 }
 
@@ -463,19 +467,20 @@ bool ReconcileWithDepth(const SearchModels& models, int model, const GradientLev
     return CheckFreeSpace(points, pose, k, depth).share() <= kSeenThroughShare;
   };
   if (agrees(r->points, r->pose.camera_from_object)) return true;
-  const auto& views = models.models[std::size_t(model)].levels.front().views;
-  std::vector<ObjectTurn> turns = {ObjectTurn{}};  // the pose as it is, placed and refined as the turns are
-  for (int deg = kDepthTurnDeg; deg <= 180; deg += kDepthTurnDeg) {
-    turns.push_back({ObjectTurn::Kind::kUp, deg * M_PI / 180});
-    if (deg < 180) turns.push_back({ObjectTurn::Kind::kUp, -deg * M_PI / 180});
-  }
+  // The pose as it is (placed and refined as the turns are), and turned all round.
+  static const std::vector<ObjectTurn> turns = [] {
+    std::vector<ObjectTurn> t = {ObjectTurn{}};
+    for (int deg = kDepthTurnDeg; deg <= 180; deg += kDepthTurnDeg) {
+      t.push_back({ObjectTurn::Kind::kUp, deg * M_PI / 180});
+      if (deg < 180) t.push_back({ObjectTurn::Kind::kUp, -deg * M_PI / 180});
+    }
+    return t;
+  }();
   TurnRace race = RaceTurns(models, model, level, k, *r, turns, kDepthTurnsRefined, {});
   for (std::size_t i : ScoreOrder(race.turns)) {
     RefinedMatch& t = race.turns[i];
     if (t.pose.score < 0) break;  // out of the race, as all after it
-    t.points = ViewEdgePoints(views[std::size_t(t.view)], race.rolls[i]);
-    t.pose = RefinePose(t.points, level, k, t.pose.camera_from_object);
-    RefineFromNearestViews(models, model, level, k, &t);
+    RefineOnAllPoints(models, model, level, k, race.rolls[i], &t);
     SettleUpAngle(models, model, level, k, &t);
     Polish(level, k, &t);  // the pose reported is the polished one: tested as such (a small, far mug's polish can slide its handle off)
     if (!agrees(t.points, t.pose.camera_from_object)) continue;
@@ -536,10 +541,13 @@ std::size_t RefineKeptRivals(const SearchModels& models, int model, const Gradie
   std::vector<RefinedMatch>& r = *rivals;
   if (r.empty()) return kRefuted;
   RefineKeptMatchUnpolished(models, model, level, k, &r[0], up_turns);
+  auto refine_the_others = [&] {
+    tbb::parallel_for(std::size_t(1), r.size(), [&](std::size_t i) { RefineKeptMatchUnpolished(models, model, level, k, &r[i], up_turns); });
+  };
   std::size_t best = 0;
   const bool all_refined = r.size() > 1 && !KeptIsSure(r[0].pose);
   if (all_refined) {
-    tbb::parallel_for(std::size_t(1), r.size(), [&](std::size_t i) { RefineKeptMatchUnpolished(models, model, level, k, &r[i], up_turns); });
+    refine_the_others();
     // In order: the first of equal scores, whatever the thread count. Two at the kept one's place
     // compare by score, others by place score.
     for (std::size_t i = 1; i < r.size(); ++i) {
@@ -550,9 +558,7 @@ std::size_t RefineKeptRivals(const SearchModels& models, int model, const Gradie
   Polish(level, k, &r[best]);
   if (depth == nullptr || ReconcileWithDepth(models, model, level, k, *depth, &r[best])) return best;
   // Refuted by the depth: the other rivals, best place score first, until one agrees.
-  if (!all_refined) {
-    tbb::parallel_for(std::size_t(1), r.size(), [&](std::size_t i) { RefineKeptMatchUnpolished(models, model, level, k, &r[i], up_turns); });
-  }
+  if (!all_refined) refine_the_others();
   std::vector<std::size_t> others;
   for (std::size_t i = 0; i < r.size(); ++i) {
     if (i != best) others.push_back(i);

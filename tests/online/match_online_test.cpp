@@ -56,6 +56,15 @@ struct Data {
                             " --out " + (dir / "bop").string() + " --frames 4 --clutter 2 --scale-range 1 1 --max-offset 0.15");
     EXPECT_EQ(r.exit_code, 0) << r.output;
   }
+  // The pose range with the object farther (0.56-0.64 m): where an object 20% larger than its
+  // model stands when the monocular match puts it at the pack's nearest views (0.45 m x 1.2).
+  fs::path FarRange() const {
+    std::string range = kRange;
+    range.replace(range.find("distance_min_m: 0.45"), 20, "distance_min_m: 0.56");
+    range.replace(range.find("distance_max_m: 0.6"), 19, "distance_max_m: 0.64");
+    WriteFileAtomic(dir / "far.yaml", range);
+    return dir / "far.yaml";
+  }
   std::string Args(const std::string& pack, const std::string& calib, const std::string& input) const {
     return mo + "--packs " + pack + " --calib " + calib + " --input " + input;
   }
@@ -78,6 +87,22 @@ std::vector<nlohmann::json> Lines(const std::string& output, const std::string& 
     if (j["type"] == type) out.push_back(std::move(j));
   }
   return out;
+}
+
+// The detection lines and then the frame lines of a run's output, without their times: what
+// must be the same whatever the thread count.
+std::vector<nlohmann::json> LinesWithoutTimes(const std::string& output) {
+  auto lines = Lines(output, "detection");
+  for (auto& j : Lines(output, "frame")) lines.push_back(j);
+  for (auto& j : lines) j.erase("time_s");
+  return lines;
+}
+
+// A run of `args` that fails with exit code `code` and a message holding `needle`.
+void ExpectFails(const std::string& args, int code, const std::string& needle) {
+  const auto r = testing::RunCommand(args);
+  EXPECT_EQ(r.exit_code, code) << args << "\n" << r.output;
+  EXPECT_NE(r.output.find(needle), std::string::npos) << args << "\n" << r.output;
 }
 
 TEST(MatchOnline, FindsRenderedObjectsAndWritesJsonLinesBopAndOverlays) {
@@ -140,59 +165,54 @@ TEST(MatchOnline, BadInputGivesClearMessages) {
   Data& d = Shared();
   const std::string pack = (d.dir / "pack.h5").string(), calib = (d.dir / "bop/calibration/camera.yml").string();
   const std::string image = (d.dir / "bop/test/000001/rgb/000000.png").string();
-  auto expect = [&](const std::string& args, int code, const std::string& needle) {
-    const auto r = testing::RunCommand(args);
-    EXPECT_EQ(r.exit_code, code) << args << "\n" << r.output;
-    EXPECT_NE(r.output.find(needle), std::string::npos) << args << "\n" << r.output;
-  };
   // A damaged pack.
   std::string bytes = ReadFileBytes(pack);
   WriteFileAtomic(d.dir / "cut.h5", bytes.substr(0, bytes.size() / 3));
-  expect(d.Args((d.dir / "cut.h5").string(), calib, image), 3, "cut.h5");
+  ExpectFails(d.Args((d.dir / "cut.h5").string(), calib, image), 3, "cut.h5");
   // A calibration for another camera, and one missing its matrix.
   {
     cv::FileStorage fs((d.dir / "other.yml").string(), cv::FileStorage::WRITE);
     fs << "image_width" << 640 << "image_height" << 480 << "camera_matrix" << (cv::Mat_<double>(3, 3) << 600, 0, 320, 0, 600, 240, 0, 0, 1);
   }
-  expect(d.Args(pack, (d.dir / "other.yml").string(), image), 3, "rebuild the pack for this camera");
+  ExpectFails(d.Args(pack, (d.dir / "other.yml").string(), image), 3, "rebuild the pack for this camera");
   WriteFileAtomic(d.dir / "empty.yml", "%YAML:1.0\nimage_width: 640\n");
-  expect(d.Args(pack, (d.dir / "empty.yml").string(), image), 3, "no camera matrix");
+  ExpectFails(d.Args(pack, (d.dir / "empty.yml").string(), image), 3, "no camera matrix");
   WriteFileAtomic(d.dir / "ros.yaml", "image_width: 640\nimage_height: 480\ncamera_matrix: {rows: 3, cols: 3, data: [525, 0, 319.5, 0, 525]}\n");
-  expect(d.Args(pack, (d.dir / "ros.yaml").string(), image), 3, "camera_matrix.data");
+  ExpectFails(d.Args(pack, (d.dir / "ros.yaml").string(), image), 3, "camera_matrix.data");
   // Malformed fields (OpenCV asserts on them): a matrix whose data is short of rows x cols, a
   // size that is a sequence, a file whose root is a sequence, a ROS matrix that is a number.
   WriteFileAtomic(d.dir / "short.yml",
                   "%YAML:1.0\nimage_width: 640\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 525., 0. ]\n");
-  expect(d.Args(pack, (d.dir / "short.yml").string(), image), 3, "field 'camera_matrix' cannot be read");
+  ExpectFails(d.Args(pack, (d.dir / "short.yml").string(), image), 3, "field 'camera_matrix' cannot be read");
   WriteFileAtomic(d.dir / "width.yml", "%YAML:1.0\nimage_width: [ 1, 2 ]\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
                                        "   data: [ 525., 0., 319.5, 0., 525., 239.5, 0., 0., 1. ]\n");
-  expect(d.Args(pack, (d.dir / "width.yml").string(), image), 3, "width.yml");
+  ExpectFails(d.Args(pack, (d.dir / "width.yml").string(), image), 3, "width.yml");
   WriteFileAtomic(d.dir / "list.yml", "%YAML:1.0\n- 1\n- 2\n");
-  expect(d.Args(pack, (d.dir / "list.yml").string(), image), 3, "holds no named fields");
+  ExpectFails(d.Args(pack, (d.dir / "list.yml").string(), image), 3, "holds no named fields");
   WriteFileAtomic(d.dir / "ros_scalar.yaml", "image_width: 640\nimage_height: 480\ncamera_matrix: 525\n");
-  expect(d.Args(pack, (d.dir / "ros_scalar.yaml").string(), image), 3, "camera_matrix.data");
+  ExpectFails(d.Args(pack, (d.dir / "ros_scalar.yaml").string(), image), 3, "camera_matrix.data");
   // A ROS camera_info file that is right works.
   WriteFileAtomic(d.dir / "ros_ok.yaml",
                   "image_width: 640\nimage_height: 480\ncamera_name: head\ncamera_matrix: {rows: 3, cols: 3, data: [525, 0, 319.5, 0, 525, 239.5, 0, 0, 1]}\n"
                   "distortion_model: plumb_bob\ndistortion_coefficients: {rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}\n");
-  expect(d.Args(pack, (d.dir / "ros_ok.yaml").string(), image), 0, "\"label\"");
+  ExpectFails(d.Args(pack, (d.dir / "ros_ok.yaml").string(), image), 0, "\"label\"");
   // A frame whose file name is not UTF-8 (Latin-1 "caf\xe9.png"): matched, its name written with
   // U+FFFD for the byte (JSON holds UTF-8 only; the run used to end there with an internal error).
   fs::create_directories(d.dir / "latin");
   fs::copy_file(image, d.dir / "latin" / "caf\xe9.png", fs::copy_options::overwrite_existing);
-  expect(d.Args(pack, calib, (d.dir / "latin").string()), 0, "caf\xef\xbf\xbd.png");
+  ExpectFails(d.Args(pack, calib, (d.dir / "latin").string()), 0, "caf\xef\xbf\xbd.png");
   // Frames that cannot be read, or are of another size.
   WriteFileAtomic(d.dir / "frames/000000.png", "not a png");
-  expect(d.Args(pack, calib, (d.dir / "frames").string()), 3, "000000.png");
-  expect(d.Args(pack, calib, (d.dir / "nothing_here").string()), 3, "nothing_here");
-  expect(d.Args(pack, calib, image) + " --min-score 2", 2, "min-score");
-  expect(d.Args(pack, calib, image) + " --score-contrast -1", 2, "--score-contrast");
-  expect(d.Args(pack, calib, image) + " --frames-in-flight -1", 2, "--frames-in-flight");
-  expect(d.Args(pack, calib, image) + " --region 0 0 -5 5", 2, "--region");
-  expect(d.Args(pack, calib, image) + " --pose-range " + (d.dir / "no_range.yaml").string(), 3, "no_range.yaml");
+  ExpectFails(d.Args(pack, calib, (d.dir / "frames").string()), 3, "000000.png");
+  ExpectFails(d.Args(pack, calib, (d.dir / "nothing_here").string()), 3, "nothing_here");
+  ExpectFails(d.Args(pack, calib, image) + " --min-score 2", 2, "min-score");
+  ExpectFails(d.Args(pack, calib, image) + " --score-contrast -1", 2, "--score-contrast");
+  ExpectFails(d.Args(pack, calib, image) + " --frames-in-flight -1", 2, "--frames-in-flight");
+  ExpectFails(d.Args(pack, calib, image) + " --region 0 0 -5 5", 2, "--region");
+  ExpectFails(d.Args(pack, calib, image) + " --pose-range " + (d.dir / "no_range.yaml").string(), 3, "no_range.yaml");
   WriteFileAtomic(d.dir / "bad_range.yaml", "longitude_min_deg: -10\nlongitude_max_deg: 10\n");
-  expect(d.Args(pack, calib, image) + " --pose-range " + (d.dir / "bad_range.yaml").string(), 3, "bad_range.yaml");
-  expect(d.Args(pack, calib, image) + " --frames-in-flight 2 --track", 2, "--track");
+  ExpectFails(d.Args(pack, calib, image) + " --pose-range " + (d.dir / "bad_range.yaml").string(), 3, "bad_range.yaml");
+  ExpectFails(d.Args(pack, calib, image) + " --frames-in-flight 2 --track", 2, "--track");
   // A damaged frame among good ones, with frames matched two and three at once: the frames before
   // it are written, in order, then the run ends naming it; none after it is written.
   for (int i = 0; i < 4; ++i) {
@@ -217,7 +237,7 @@ TEST(MatchOnline, BadInputGivesClearMessages) {
   // An overlay picture that cannot be put in place (a folder of its name is in the way): it is
   // written while the next frame is matched, and its error still ends the run, naming it.
   fs::create_directories(d.dir / "blocked/000000_overlay.png");
-  expect(d.Args(pack, calib, image) + " --overlay " + (d.dir / "blocked").string(), 4, "000000_overlay.png");
+  ExpectFails(d.Args(pack, calib, image) + " --overlay " + (d.dir / "blocked").string(), 4, "000000_overlay.png");
 }
 
 // With an RGB-D camera's depth frames (the renderer's, 16-bit in units of 0.1 mm): the objects are
@@ -275,10 +295,7 @@ TEST(MatchOnline, DepthFramesKeepWhatAgreesWithThemAndRefuteWhatTheySeeThrough) 
   auto detections = [&](const fs::path& depth_dir, const std::string& threads) {
     const auto out = testing::RunCommand(d.Args(pack, calib, images) + " --depth " + depth_dir.string() + " --depth-scale 0.1 " + threads);
     EXPECT_EQ(out.exit_code, 0) << out.output;
-    auto lines = Lines(out.output, "detection");
-    for (auto& j : Lines(out.output, "frame")) lines.push_back(j);
-    for (auto& j : lines) j.erase("time_s");
-    return lines;
+    return LinesWithoutTimes(out.output);
   };
   for (const fs::path& dir : {scene / "depth", d.dir / "erased"}) {
     const auto one = detections(dir, "--threads 1");
@@ -287,11 +304,7 @@ TEST(MatchOnline, DepthFramesKeepWhatAgreesWithThemAndRefuteWhatTheySeeThrough) 
   }
   // The pitcher 1.2 times its model: matched at the model's size (1.2 times too near), the depth
   // measures its size.
-  std::string range = kRange;
-  range.replace(range.find("distance_min_m: 0.45"), 20, "distance_min_m: 0.56");
-  range.replace(range.find("distance_max_m: 0.6"), 19, "distance_max_m: 0.64");
-  WriteFileAtomic(d.dir / "far_depth.yaml", range);
-  auto big = testing::RunCommand(d.pf + "render-scenes --models " + (d.dir / "manifest.json").string() + " --pose-range " + (d.dir / "far_depth.yaml").string() +
+  auto big = testing::RunCommand(d.pf + "render-scenes --models " + (d.dir / "manifest.json").string() + " --pose-range " + d.FarRange().string() +
                                  " --out " + (d.dir / "larger").string() + " --frames 3 --clutter 1 --scale-range 1.2 1.2 --max-offset 0.15");
   ASSERT_EQ(big.exit_code, 0) << big.output;
   big = testing::RunCommand(d.Args(pack, (d.dir / "larger/calibration/camera.yml").string(), (d.dir / "larger/test/000001/rgb").string()) + " --depth " +
@@ -301,36 +314,27 @@ TEST(MatchOnline, DepthFramesKeepWhatAgreesWithThemAndRefuteWhatTheySeeThrough) 
   EXPECT_GE(larger.size(), 2u) << big.output;
   for (const auto& j : larger) EXPECT_NEAR(j["depth"]["scale"].get<double>(), 1.2, 0.03) << j.dump();
   // Bad depth input.
-  auto expect = [&](const std::string& args, int code, const std::string& needle) {
-    const auto bad = testing::RunCommand(args);
-    EXPECT_EQ(bad.exit_code, code) << args << "\n" << bad.output;
-    EXPECT_NE(bad.output.find(needle), std::string::npos) << args << "\n" << bad.output;
-  };
-  expect(d.Args(pack, calib, images) + " --depth " + images, 3, "not a depth image");
-  expect(d.Args(pack, calib, images) + " --depth " + (d.dir / "no_depth").string(), 3, "no_depth");
-  expect(d.Args(pack, calib, images) + depth + " --depth-scale 0", 2, "--depth-scale");
-  expect(d.Args(pack, calib, images) + depth + " --depth-noise -1", 2, "--depth-noise");
-  expect(d.Args(pack, calib, images) + depth + " --no-refine", 2, "--no-refine");
-  expect(d.Args(pack, calib, images) + depth + " --right " + images + " --stereo-calib " + calib, 2, "--depth");
+  ExpectFails(d.Args(pack, calib, images) + " --depth " + images, 3, "not a depth image");
+  ExpectFails(d.Args(pack, calib, images) + " --depth " + (d.dir / "no_depth").string(), 3, "no_depth");
+  ExpectFails(d.Args(pack, calib, images) + depth + " --depth-scale 0", 2, "--depth-scale");
+  ExpectFails(d.Args(pack, calib, images) + depth + " --depth-noise -1", 2, "--depth-noise");
+  ExpectFails(d.Args(pack, calib, images) + depth + " --no-refine", 2, "--no-refine");
+  ExpectFails(d.Args(pack, calib, images) + depth + " --right " + images + " --stereo-calib " + calib, 2, "--depth");
   cv::Mat small(240, 320, CV_16U, cv::Scalar(5000));
   fs::create_directories(d.dir / "small_depth");
   ASSERT_TRUE(cv::imwrite((d.dir / "small_depth/000000.png").string(), small));
-  expect(d.Args(pack, calib, images) + " --depth " + (d.dir / "small_depth").string(), 3, "320x240");
+  ExpectFails(d.Args(pack, calib, images) + " --depth " + (d.dir / "small_depth").string(), 3, "320x240");
   fs::create_directories(d.dir / "short_depth");
   fs::copy_file(scene / "depth/000000.png", d.dir / "short_depth/000000.png", fs::copy_options::overwrite_existing);
-  expect(d.Args(pack, calib, images) + " --depth " + (d.dir / "short_depth").string(), 3, "fewer depth frames");
+  ExpectFails(d.Args(pack, calib, images) + " --depth " + (d.dir / "short_depth").string(), 3, "fewer depth frames");
 }
 
 TEST(MatchOnline, StereoPairGivesTheObjectsTrueSize) {
   Data& d = Shared();
   // The object is 20% larger than its model: the monocular match puts it 20% too near, so the
-  // scenes stand farther than the pack's nearest views (0.45 m x 1.2).
-  std::string range = kRange;
-  range.replace(range.find("distance_min_m: 0.45"), 20, "distance_min_m: 0.56");
-  range.replace(range.find("distance_max_m: 0.6"), 19, "distance_max_m: 0.64");
-  WriteFileAtomic(d.dir / "far.yaml", range);
+  // scenes stand farther than the pack's nearest views (Data::FarRange).
   auto r = testing::RunCommand(d.pf + "render-scenes --models " + (d.dir / "manifest.json").string() + " --pose-range " +
-                               (d.dir / "far.yaml").string() + " --out " + (d.dir / "stereo").string() +
+                               d.FarRange().string() + " --out " + (d.dir / "stereo").string() +
                                " --frames 4 --clutter 1 --scale-range 1.2 1.2 --max-offset 0.15 --stereo");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string calib = " --calib " + (d.dir / "stereo/calibration/intrinsics.yml").string() + " --stereo-calib " +
@@ -601,12 +605,9 @@ TEST(MatchOnline, SameDetectionsOnOneAndTwoThreadsAndWithFramesInFlight) {
   auto run = [&](int threads, int in_flight, int* in_flight_used) {
     const auto r = testing::RunCommand(args + " --threads " + std::to_string(threads) + " --frames-in-flight " + std::to_string(in_flight));
     EXPECT_EQ(r.exit_code, 0) << r.output;
-    auto lines = Lines(r.output, "detection");
-    for (auto& j : Lines(r.output, "frame")) lines.push_back(j);
-    for (auto& j : lines) j.erase("time_s");
     const auto summary = Lines(r.output, "summary");
     *in_flight_used = summary.size() == 1 ? summary[0]["frames_in_flight"].get<int>() : -1;
-    return lines;
+    return LinesWithoutTimes(r.output);
   };
   int used = 0;
   const auto one = run(1, 0, &used);
