@@ -153,6 +153,22 @@ void CheckFramesInFlight(const Options& o) {
                      "frame's objects, so one frame at a time");
   }
 }
+// UsageError for --obj-id / --obj-ids that do not number the packs' models (`names`, in pack
+// order): BOP's obj_id is positive, and a list of another length would leave models unnumbered or
+// numbers unused.
+void CheckObjIds(const Options& o, const std::vector<std::string>& names) {
+  if (o.obj_id < 0) throw UsageError("--obj-id: " + std::to_string(o.obj_id) + " is not a positive obj_id");
+  if (o.obj_id > 0 && !o.obj_ids.empty()) throw UsageError("--obj-id and --obj-ids: give one of them");
+  for (int id : o.obj_ids) {
+    if (id <= 0) throw UsageError("--obj-ids: " + std::to_string(id) + " is not a positive obj_id");
+  }
+  if (!o.obj_ids.empty() && o.obj_ids.size() != names.size()) {
+    std::string models;
+    for (const auto& n : names) models += (models.empty() ? "" : ", ") + n;
+    throw UsageError("--obj-ids: " + std::to_string(o.obj_ids.size()) + " given for the packs' " + std::to_string(names.size()) + " model" +
+                     (names.size() == 1 ? "" : "s") + " (" + models + "), one each in pack order");
+  }
+}
 // How many frames are matched at once. --frames-in-flight, or by default two when there are
 // threads to share and frames to read ahead (files, folders, sequences, videos), one for a camera
 // device (its next frame should be the latest) and with --track (each frame's search needs the
@@ -340,6 +356,7 @@ int Run(const Options& o) {
     for (const auto& m : p->models) gp.levels = std::max(gp.levels, m.levels.back().level + 1);
   }
   if (o.search.levels > 0) gp.levels = o.search.levels;
+  CheckObjIds(o, model_names);
   FrameSource frames(o.input);
   const int in_flight = FramesInFlight(o, frames.is_device(), tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
   std::unique_ptr<FrameSource> right_frames;

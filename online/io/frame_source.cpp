@@ -1,23 +1,48 @@
 #include "online/io/frame_source.h"
 
+#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
 
 #include "common/error.h"
+#include "common/log.h"
 
 namespace fs = std::filesystem;
 
 namespace protofind {
 
+namespace {
+
+// Whether the file's name says it is an image (of the kinds a folder of frames is read for).
+bool HasImageName(const fs::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" || ext == ".tiff" || ext == ".pgm" || ext == ".ppm";
+}
+
+// Opening a video or a sequence tries OpenCV's backends in turn, and each one that fails logs why
+// on stderr; the error thrown here names the input, so their logs show only from --log-level debug.
+template <typename Source>
+bool OpenQuietly(cv::VideoCapture* capture, const Source& source) {
+  const auto before = cv::utils::logging::getLogLevel();
+  if (!spdlog::should_log(spdlog::level::debug)) cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+  bool opened = false;
+  try {
+    opened = capture->open(source);
+  } catch (const cv::Exception&) {
+    opened = false;
+  }
+  cv::utils::logging::setLogLevel(before);
+  return opened;
+}
+
+}  // namespace
+
 std::vector<fs::path> ImagesInFolder(const fs::path& dir) {
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(dir)) {
-    std::string ext = e.path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
-    if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" || ext == ".tiff" || ext == ".pgm" || ext == ".ppm")) {
-      files.push_back(e.path());
-    }
+    if (e.is_regular_file() && HasImageName(e.path())) files.push_back(e.path());
   }
   std::sort(files.begin(), files.end());
   return files;
@@ -30,13 +55,15 @@ FrameSource::FrameSource(const std::string& input, bool read_ahead, FrameKind ki
     if (files_.empty()) throw InputError(input + ": the folder holds no images");
   } else if (fs::is_regular_file(input, ec) && cv::haveImageReader(input)) {
     files_.push_back(input);
+  } else if (fs::is_regular_file(input, ec) && HasImageName(input)) {
+    throw InputError(input + ": cannot be read as an image (empty, damaged, or not the format its name says)");
   } else if (kind == FrameKind::kDepth) {
     throw InputError(input + ": depth frames are read from image files only (a folder of 16-bit PNGs or 32-bit float TIFFs, or one such file)");
   } else if (!input.empty() && std::all_of(input.begin(), input.end(), ::isdigit)) {
-    if (!capture_.open(std::stoi(input))) throw InputError("camera device " + input + " cannot be opened");
+    if (!OpenQuietly(&capture_, std::stoi(input))) throw InputError("camera device " + input + " cannot be opened");
     device_ = true;
   } else if (input.find('%') != std::string::npos || fs::is_regular_file(input, ec)) {
-    if (!capture_.open(input)) throw InputError(input + ": cannot be read as a video or an image sequence");
+    if (!OpenQuietly(&capture_, input)) throw InputError(input + ": cannot be read as a video or an image sequence");
   } else {
     throw InputError(input + ": no such image, folder, video or sequence");
   }

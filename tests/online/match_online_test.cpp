@@ -205,6 +205,23 @@ TEST(MatchOnline, BadInputGivesClearMessages) {
   WriteFileAtomic(d.dir / "frames/000000.png", "not a png");
   ExpectFails(d.Args(pack, calib, (d.dir / "frames").string()), 3, "000000.png");
   ExpectFails(d.Args(pack, calib, (d.dir / "nothing_here").string()), 3, "nothing_here");
+  // One image file that is empty or damaged is named as an image, not tried as a video; a pattern
+  // that matches no file is named, without the video backends' own logs before it.
+  WriteFileAtomic(d.dir / "empty.png", "");
+  ExpectFails(d.Args(pack, calib, (d.dir / "empty.png").string()), 3, "empty.png: cannot be read as an image");
+  ExpectFails(d.Args(pack, calib, (d.dir / "frames/000000.png").string()), 3, "000000.png: cannot be read as an image");
+  {
+    const auto r = testing::RunCommand(d.Args(pack, calib, (d.dir / "none_%04d.png").string()));
+    EXPECT_EQ(r.exit_code, 3) << r.output;
+    EXPECT_NE(r.output.find("none_%04d.png: cannot be read as a video or an image sequence"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("WARN:"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("GStreamer"), std::string::npos) << r.output;
+  }
+  // obj_ids that do not number the pack's one model.
+  ExpectFails(d.Args(pack, calib, image) + " --obj-ids 1 2", 2, "--obj-ids: 2 given for the packs' 1 model");
+  ExpectFails(d.Args(pack, calib, image) + " --obj-ids 0", 2, "--obj-ids: 0 is not a positive obj_id");
+  ExpectFails(d.Args(pack, calib, image) + " --obj-id -3", 2, "--obj-id: -3");
+  ExpectFails(d.Args(pack, calib, image) + " --obj-id 2 --obj-ids 2", 2, "give one of them");
   ExpectFails(d.Args(pack, calib, image) + " --min-score 2", 2, "min-score");
   ExpectFails(d.Args(pack, calib, image) + " --score-contrast -1", 2, "--score-contrast");
   ExpectFails(d.Args(pack, calib, image) + " --frames-in-flight -1", 2, "--frames-in-flight");
