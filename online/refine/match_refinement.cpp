@@ -555,9 +555,13 @@ std::size_t RefineKeptRivals(const SearchModels& models, int model, const Gradie
       if (one_place ? r[i].pose.score > r[best].pose.score : r[i].pose.place_score > r[best].pose.place_score) best = i;
     }
   }
+  // The winner polished and tested: with the depth (which may turn it), then in the pose range.
   Polish(level, k, &r[best]);
-  if (depth == nullptr || ReconcileWithDepth(models, model, level, k, *depth, &r[best])) return best;
-  // Refuted by the depth: the other rivals, best place score first, until one agrees.
+  const bool agrees = depth == nullptr || ReconcileWithDepth(models, model, level, k, *depth, &r[best]);
+  if (!InPoseRange(models, model, r[best])) return kRefuted;
+  if (agrees) return best;
+  // Refuted by the depth: the other rivals, best place score first, until one the depth agrees
+  // with is in the range.
   if (!all_refined) refine_the_others();
   std::vector<std::size_t> others;
   for (std::size_t i = 0; i < r.size(); ++i) {
@@ -566,9 +570,25 @@ std::size_t RefineKeptRivals(const SearchModels& models, int model, const Gradie
   std::stable_sort(others.begin(), others.end(), [&](std::size_t a, std::size_t b) { return r[a].pose.place_score > r[b].pose.place_score; });
   for (std::size_t i : others) {
     Polish(level, k, &r[i]);
-    if (ReconcileWithDepth(models, model, level, k, *depth, &r[i])) return i;
+    if (ReconcileWithDepth(models, model, level, k, *depth, &r[i]) && InPoseRange(models, model, r[i])) return i;
   }
   return kRefuted;
+}
+
+bool InPoseRange(const SearchModels& models, int model, const RefinedMatch& r) {
+  const PoseRange& range = models.pose_range;
+  const Eigen::Vector3d centre = models.models[std::size_t(model)].levels.front().views[std::size_t(r.view)].centre_m();
+  const Eigen::Vector3d eye = r.pose.camera_from_object.inverse().translation() - centre;  // object frame, from the centre
+  const double distance = eye.norm();
+  if (!(distance >= range.distance_min_m / (1 + kRangeDistanceSlack) && distance <= range.distance_max_m * (1 + kRangeDistanceSlack))) return false;
+  const double latitude = std::asin(std::clamp(eye.z() / distance, -1.0, 1.0));
+  if (latitude < range.latitude_min_rad - kRangeLatitudeSlackRad || latitude > range.latitude_max_rad + kRangeLatitudeSlackRad) return false;
+  const double span = range.longitude_max_rad - range.longitude_min_rad;
+  if (span >= 2 * M_PI - 2 * kRangeLongitudeSlackRad) return true;  // all round (with the slack)
+  // The longitude from the range's middle, in [-pi, pi).
+  const double middle = 0.5 * (range.longitude_min_rad + range.longitude_max_rad);
+  const double from_middle = std::remainder(std::atan2(eye.y(), eye.x()) - middle, 2 * M_PI);
+  return std::abs(from_middle) <= 0.5 * span + kRangeLongitudeSlackRad;
 }
 
 std::size_t RefineKeptWithRivals(const SearchModels& models, const std::vector<Match>& matches, const std::function<const RefinedMatch&(std::size_t)>& ranked,

@@ -232,6 +232,22 @@ constexpr std::size_t kDepthTurnsRefined = 8;
 bool ReconcileWithDepth(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, const DepthFrame& depth,
                         RefinedMatch* r);
 
+// Whether a refined pose lies in the pack's pose range (SearchModels::pose_range), with slack:
+// its distance (camera to the centre the views look at) within kRangeDistanceSlack of the range's
+// ends, its latitude and longitude (of the camera about that centre, object frame) within their
+// slacks. The search tries only views of the range, but the refinement and the turns move poses
+// freely, and clutter is often fitted best by the model made smaller, tilted off the table or
+// turned to where no view looks from (a stool's legs and top taken for a mug at 1.02 m with the
+// range ending at 0.9 m; pitchers tilted to 6-9 degrees of latitude with the range starting at
+// 20). The slacks are the largest errors of right detections (MSPD <= 10 px) on the fresh seed-31
+// hidden sets, with a margin: distance 7%, latitude 3.4 degrees, longitude 14 (a mug's turn).
+// With the rivals tried after it (RefineKeptRivals), 5% / 5 / 5 degrees gave those sets 3.597 /
+// 31.0 against these slacks' 3.597 / 31.4.
+constexpr double kRangeDistanceSlack = 0.08;
+constexpr double kRangeLatitudeSlackRad = 5 * M_PI / 180;
+constexpr double kRangeLongitudeSlackRad = 15 * M_PI / 180;
+bool InPoseRange(const SearchModels& models, int model, const RefinedMatch& r);
+
 // A kept detection's rivals: the ranking's score (RefineForRanking: a subset, few iterations)
 // often puts a view that RefineKeptMatch would take to the truth a few hundredths behind another
 // at the same place, most of all with the object partly hidden (YCB mug up to 25% hidden, 90
@@ -275,9 +291,16 @@ std::vector<std::size_t> KeptRivals(const std::vector<Match>& matches, const std
 // but of two at the kept one's place (`at_kept_place`, one flag per rival; none without) the best
 // final score; the first of equal ones. It alone is polished (the others are left before their
 // polish). Rivals not needed are left as they were.
-// With `depth`, the winner is then reconciled with it (ReconcileWithDepth); refuted, the other
-// rivals are refined (those that were not) and reconciled, best place score first, and the first
-// that agrees wins; kRefuted when none does (or there are no rivals).
+// With `depth`, the winner is then reconciled with it (ReconcileWithDepth, which may turn it);
+// refuted, the other rivals are refined (those that were not) and reconciled, best place score
+// first, and the first that agrees wins; kRefuted when none does (or there are no rivals). A
+// winner outside the pack's pose range (InPoseRange) is refuted with no rivals tried: on the fresh
+// hidden sets (seeds 31 / 23, summed over the four) the false positives went 35.0 / 29.3 -> 28.0 /
+// 23.3 per 100 frames with the same recall (3.584 / 3.667); trying the rivals, as for the depth,
+// found a few more (3.597 / 3.683) for more false (31.4 / 25.0), and in the demo's scene put the
+// votes of the models that fit the mug only tilted on clutter (the second hypothesis' beliefs
+// 0.35-0.73 against 0.14-0.73). With depth: 3.690 / 3.748 -> 3.684 / 3.744 for 17.3 / 16.0 ->
+// 13.7 / 13.7.
 constexpr std::size_t kRefuted = std::size_t(-1);
 std::size_t RefineKeptRivals(const SearchModels& models, int model, const GradientLevel& level, const CameraIntrinsics& k, std::vector<RefinedMatch>* rivals,
                              bool up_turns, const std::vector<bool>& at_kept_place = {}, const DepthFrame* depth = nullptr);

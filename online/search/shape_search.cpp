@@ -63,6 +63,7 @@ constexpr std::size_t kSparseFeatures = 320;
 SearchModels::SearchModels(const ViewPack& pack, const std::string& where) {
   const PoseRange range = PackPoseRange(pack, where);
   camera = range.camera;
+  pose_range = range;
   roll_min_rad = range.roll_min_rad;
   roll_max_rad = range.roll_max_rad;
   for (const auto& pm : pack.models) {

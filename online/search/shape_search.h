@@ -135,6 +135,7 @@ class SearchModels {
   std::vector<Model> models;
   CameraIntrinsics camera;
   double roll_min_rad = 0, roll_max_rad = 0;
+  PoseRange pose_range;  // the pack's: the poses its views were rendered over (InPoseRange)
 };
 
 struct Match {

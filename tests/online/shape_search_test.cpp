@@ -22,6 +22,7 @@
 #include "offline/database/kitchen.h"
 #include "offline/scenes/scene_renderer.h"
 #include "offline/views/build_views.h"
+#include "offline/views/view_sampling.h"
 #include "poisoned_level.h"
 #include "soft_step.h"
 #include "test_util.h"
@@ -1142,17 +1143,26 @@ TEST(MatchRefinement, RivalsAreRefinedOnlyWhenTheKeptOneEndsUnsure) {
   EXPECT_TRUE(rivals[1].pose.camera_from_object.matrix() == lost.pose.camera_from_object.matrix());
   // With a depth that sees the teapot 80 px beside where the image shows it, and the wall behind
   // elsewhere: the sure kept one is refuted, and its rival there, which the depth agrees with, wins
-  // (though the image does not; no turns, which would move it on the empty background); with a
-  // depth of a wall far behind both (2 m: more than twice the teapot's distance), none does.
+  // (though the image does not; no turns, which would move it on the empty background), but only
+  // in a pack whose range holds where the rival's refinement drifts to on the empty background;
+  // with a depth of a wall far behind both (2 m: more than twice the teapot's distance), none does.
   const float wall_m = float(z + 0.25);
   cv::Mat beside = f.Render(moved(80)).depth;
   beside.setTo(wall_m, beside == 0);
   const DepthFrame there = MakeDepthFrame(beside), far_wall = MakeDepthFrame(cv::Mat(beside.size(), CV_32F, cv::Scalar(2.0f)));
+  SearchModels wide = models;
+  wide.pose_range.latitude_min_rad = -M_PI / 2;
+  wide.pose_range.latitude_max_rad = M_PI / 2;
+  wide.pose_range.distance_min_m = 0.1;
+  wide.pose_range.distance_max_m = 2;
   rivals = {near, lost};
-  EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, false, {}, &there), 1u);
+  EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, false, {}, &there), kRefuted);
+  EXPECT_FALSE(InPoseRange(models, 0, rivals[1]));
+  rivals = {near, lost};
+  EXPECT_EQ(RefineKeptRivals(wide, 0, pyramid[0], k, &rivals, false, {}, &there), 1u);
   EXPECT_LT(CheckFreeSpace(rivals[1].points, rivals[1].pose.camera_from_object, k, there).share(), kSeenThroughShare);
   rivals = {near, lost};
-  EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, false, {}, &far_wall), kRefuted);
+  EXPECT_EQ(RefineKeptRivals(wide, 0, pyramid[0], k, &rivals, false, {}, &far_wall), kRefuted);
   // The depth that agrees with the kept one changes nothing.
   cv::Mat seen = f.Render(truth).depth;
   seen.setTo(wall_m, seen == 0);
@@ -1160,6 +1170,82 @@ TEST(MatchRefinement, RivalsAreRefinedOnlyWhenTheKeptOneEndsUnsure) {
   rivals = {near, lost};
   EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, true, {}, &agrees), 0u);
   EXPECT_TRUE(rivals[1].pose.camera_from_object.matrix() == lost.pose.camera_from_object.matrix());
+}
+
+TEST(MatchRefinement, APoseOutsideThePacksPoseRangeIsRefutedAndARivalInsideItWins) {
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = models.models[0].levels.front();
+  const Eigen::Vector3d centre = finest.views.front().centre_m();
+  // The camera at (longitude, latitude, distance) about the centre the views look at.
+  auto at = [&](double longitude_deg, double latitude_deg, double distance_m) {
+    RefinedMatch r;
+    r.pose.camera_from_object = ViewPose{longitude_deg * M_PI / 180, latitude_deg * M_PI / 180, distance_m}.camera_from_object() * Eigen::Translation3d(-centre);
+    return r;
+  };
+  for (const auto& v : finest.views) {
+    RefinedMatch r;
+    r.pose.camera_from_object = v.camera_from_object;
+    ASSERT_TRUE(InPoseRange(models, 0, r)) << v.longitude_rad << " " << v.latitude_rad << " " << v.distance_m;
+  }
+  // The fixture's range: longitude +-0.6 rad (34.4 deg), latitude 0.3-0.7 rad (17.2-40.1 deg),
+  // distance 0.45-0.6 m; the slacks 8%, 5 and 15 degrees.
+  const double lon = 0.6 * 180 / M_PI, lat_lo = 0.3 * 180 / M_PI, lat_hi = 0.7 * 180 / M_PI;
+  EXPECT_TRUE(InPoseRange(models, 0, at(0, 30, 0.6 * 1.07)));
+  EXPECT_FALSE(InPoseRange(models, 0, at(0, 30, 0.6 * 1.09)));
+  EXPECT_TRUE(InPoseRange(models, 0, at(0, 30, 0.45 / 1.07)));
+  EXPECT_FALSE(InPoseRange(models, 0, at(0, 30, 0.45 / 1.09)));
+  EXPECT_TRUE(InPoseRange(models, 0, at(0, lat_hi + 4, 0.5)));
+  EXPECT_FALSE(InPoseRange(models, 0, at(0, lat_hi + 6, 0.5)));
+  EXPECT_TRUE(InPoseRange(models, 0, at(0, lat_lo - 4, 0.5)));
+  EXPECT_FALSE(InPoseRange(models, 0, at(0, lat_lo - 6, 0.5)));
+  EXPECT_TRUE(InPoseRange(models, 0, at(lon + 14, 30, 0.5)));
+  EXPECT_FALSE(InPoseRange(models, 0, at(lon + 16, 30, 0.5)));
+  EXPECT_TRUE(InPoseRange(models, 0, at(-lon - 14, 30, 0.5)));
+  EXPECT_FALSE(InPoseRange(models, 0, at(-lon - 16, 30, 0.5)));
+  EXPECT_FALSE(InPoseRange(models, 0, at(180, 30, 0.5)));
+  // A range all round holds every longitude, and one that crosses +-180 degrees the ones beside it.
+  SearchModels round = models;
+  round.pose_range.longitude_min_rad = -M_PI;
+  round.pose_range.longitude_max_rad = M_PI;
+  EXPECT_TRUE(InPoseRange(round, 0, at(180, 30, 0.5)));
+  EXPECT_TRUE(InPoseRange(round, 0, at(-90, 30, 0.5)));
+  SearchModels behind = models;
+  behind.pose_range.longitude_min_rad = 150 * M_PI / 180;
+  behind.pose_range.longitude_max_rad = 210 * M_PI / 180;
+  EXPECT_TRUE(InPoseRange(behind, 0, at(-170, 30, 0.5)));
+  EXPECT_TRUE(InPoseRange(behind, 0, at(140, 30, 0.5)));
+  EXPECT_FALSE(InPoseRange(behind, 0, at(120, 30, 0.5)));
+  EXPECT_FALSE(InPoseRange(behind, 0, at(0, 30, 0.5)));
+  // The teapot found where it is, in a pack whose distances end 15% short of it: the kept one is
+  // refuted, and no rival is tried in its stead, not even one inside the range.
+  const Eigen::Isometry3d truth = finest.views[2 * finest.views.size() / 3].camera_from_object;
+  const auto pyramid = BuildGradientPyramid(f.Frame(truth), {1, 10.f});
+  const CameraIntrinsics& k = f.range.camera;
+  const double z = truth.translation().z();
+  auto moved = [&](double px_x, double px_y, double nearer) {
+    Eigen::Isometry3d p = truth;
+    p.pretranslate(Eigen::Vector3d(px_x * z / k.fx, px_y * z / k.fy, -nearer * z));
+    return p;
+  };
+  // 3 px off the teapot; on the plain background 80 px beside it (nothing to pull either there),
+  // as far, or nearer by a third and higher in the image (which keeps it in the range's latitudes).
+  const RefinedMatch found = RefinedFrom(models, pyramid[0], k, moved(3, 1.5, 0)), beside = RefinedFrom(models, pyramid[0], k, moved(80, 40, 0));
+  const RefinedMatch nearer = RefinedFrom(models, pyramid[0], k, moved(80, -40, 0.3));
+  std::vector<RefinedMatch> rivals = {found, beside};
+  EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, false), 0u);
+  SearchModels short_of_it = models;
+  const double distance = (truth * centre).norm();
+  short_of_it.pose_range.distance_max_m = distance / 1.15;
+  short_of_it.pose_range.distance_min_m = 0.5 * distance;
+  rivals = {found, beside};
+  EXPECT_EQ(RefineKeptRivals(short_of_it, 0, pyramid[0], k, &rivals, false), kRefuted);
+  ASSERT_TRUE(InPoseRange(short_of_it, 0, nearer));
+  rivals = {found, nearer};
+  EXPECT_EQ(RefineKeptRivals(short_of_it, 0, pyramid[0], k, &rivals, false), kRefuted);
+  EXPECT_TRUE(rivals[1].pose.camera_from_object.matrix() == nearer.pose.camera_from_object.matrix());
+  rivals = {found, nearer};
+  EXPECT_EQ(RefineKeptRivals(models, 0, pyramid[0], k, &rivals, false), 0u);
 }
 
 TEST(MatchRefinement, RankingInTwoStagesGoesOnAsOneRefinementAndStopsOnlyTheFarBehind) {
