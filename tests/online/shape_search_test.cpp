@@ -1172,7 +1172,7 @@ TEST(MatchRefinement, RivalsAreRefinedOnlyWhenTheKeptOneEndsUnsure) {
   EXPECT_TRUE(rivals[1].pose.camera_from_object.matrix() == lost.pose.camera_from_object.matrix());
 }
 
-TEST(MatchRefinement, APoseOutsideThePacksPoseRangeIsRefutedAndARivalInsideItWins) {
+TEST(MatchRefinement, APoseOutsideThePacksPoseRangeIsRefutedAndNoRivalTakesItsPlace) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
   const auto& finest = models.models[0].levels.front();
