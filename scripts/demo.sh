@@ -142,21 +142,23 @@ echo "== 8. match-online as an RGB-D camera would run it: the left frames and th
 "$build/online/match-online" --log-level warn --packs "$out/mug_views.h5" --calib "$out/scene/calibration/camera.yml" \
   --input "$out/scene/test/000001/rgb" --depth "$out/scene/test/000001/depth" --depth-scale 0.1 --num-matches 3 --obj-id 1 > "$out/detections_depth.jsonl"
 python3 - "$out" <<'PY'
-import json, sys
+import json, math, sys
 out = sys.argv[1]
 lines = [json.loads(l) for l in open(out + "/detections_depth.jsonl")]
 gt = json.load(open(out + "/scene/test/000001/scene_gt.json"))
 cams = json.load(open(out + "/scene/test/000001/scene_camera.json"))
 true_scale = next(iter(json.load(open(out + "/scene/models/models_info.json")).values())).get("model_scale", 1.0)
 scene_model = json.load(open(out + "/scene_model.json"))["models"][0]["name"]
-at_place, scales = 0, []
+at_place, scales, distance_errors = 0, [], []
 for f in (l for l in lines if l["type"] == "frame"):
     t = gt[str(f["im_id"])][0]["cam_t_m2c"]
     K = cams[str(f["im_id"])]["cam_K"]
     u, v = K[0] * t[0] / t[2] + K[2], K[4] * t[1] / t[2] + K[5]
     if f["hypotheses"]:
         x, y, w, h = f["hypotheses"][0]["box"]
-        at_place += x <= u <= x + w and y <= v <= y + h
+        if x <= u <= x + w and y <= v <= y + h:
+            at_place += 1
+            distance_errors.append(abs(f["hypotheses"][0]["distance_m"] / (math.dist(t, (0, 0, 0)) / 1000) - 1))
         second = f["hypotheses"][1]["belief"] if len(f["hypotheses"]) > 1 else 0
         print(f'  frame {f["im_id"]}: {f["detections"]} detections; object 1 belief {f["hypotheses"][0]["belief"]:.2f}, the next {second:.2f}')
     # The scene model's detection at the mug (its match within 40 px of the true centre), if any.
@@ -165,7 +167,9 @@ for f in (l for l in lines if l["type"] == "frame"):
     if mine:
         scales.append(max(mine, key=lambda d: d["score"])["depth"]["scale"])
 summary = next(l for l in lines if l["type"] == "summary")
-print(f'  the chosen object is the mug in {at_place} of {summary["frames"]} frames; {summary["wall_time_per_frame_s"]*1000:.0f} ms per frame')
+median = sorted(distance_errors)[len(distance_errors) // 2] if distance_errors else float("nan")
+print(f'  the chosen object is the mug in {at_place} of {summary["frames"]} frames, its distance (the depth\'s scale) {100 * median:.1f}% off in the median; '
+      f'{summary["wall_time_per_frame_s"]*1000:.0f} ms per frame')
 if scales:
     print(f'  the scene model\'s size as the depth measures it, where it found the mug: {", ".join(f"{s:.3f}" for s in scales)} x its model '
           f'(true: {true_scale:.3f})')

@@ -320,7 +320,8 @@ TEST(MatchOnline, DepthFramesKeepWhatAgreesWithThemAndRefuteWhatTheySeeThrough) 
     EXPECT_GE(one.size(), 4u) << dir;  // the frame lines, and with the depth as rendered the detections
   }
   // The pitcher 1.2 times its model: matched at the model's size (1.2 times too near), the depth
-  // measures its size.
+  // measures its size, and the pose in metres is the monocular one that much further: at the
+  // truth, as the hypotheses' (metric) are.
   auto big = testing::RunCommand(d.pf + "render-scenes --models " + (d.dir / "manifest.json").string() + " --pose-range " + d.FarRange().string() +
                                  " --out " + (d.dir / "larger").string() + " --frames 3 --clutter 1 --scale-range 1.2 1.2 --max-offset 0.15");
   ASSERT_EQ(big.exit_code, 0) << big.output;
@@ -329,7 +330,26 @@ TEST(MatchOnline, DepthFramesKeepWhatAgreesWithThemAndRefuteWhatTheySeeThrough) 
   ASSERT_EQ(big.exit_code, 0) << big.output;
   const auto larger = Lines(big.output, "detection");
   EXPECT_GE(larger.size(), 2u) << big.output;
-  for (const auto& j : larger) EXPECT_NEAR(j["depth"]["scale"].get<double>(), 1.2, 0.03) << j.dump();
+  const nlohmann::json larger_gt = ReadJsonFile(d.dir / "larger/test/000001/scene_gt.json");
+  auto vec = [](const nlohmann::json& a, double unit) -> Eigen::Vector3d {
+    return Eigen::Vector3d(a[0].get<double>(), a[1].get<double>(), a[2].get<double>()) * unit;
+  };
+  int at_truth_metric = 0;
+  for (const auto& j : larger) {
+    EXPECT_NEAR(j["depth"]["scale"].get<double>(), 1.2, 0.03) << j.dump();
+    ASSERT_TRUE(j.contains("t_mono_m") && j.contains("scale")) << j.dump();
+    EXPECT_EQ(j["scale"], j["depth"]["scale"]);
+    EXPECT_LT((vec(j["t_m"], 1) - j["scale"].get<double>() * vec(j["t_mono_m"], 1)).norm(), 1e-9) << j.dump();
+    const Eigen::Vector3d truth = vec(larger_gt[std::to_string(j["im_id"].get<int>())][0]["cam_t_m2c"], 0.001);
+    EXPECT_GT((vec(j["t_mono_m"], 1) - truth).norm(), 0.05) << j.dump();  // the model's size: too near
+    at_truth_metric += (vec(j["t_m"], 1) - truth).norm() < 0.02 * truth.norm();
+  }
+  EXPECT_GE(at_truth_metric, 2) << big.output;
+  for (const auto& f : Lines(big.output, "frame")) {
+    for (const auto& h : f["hypotheses"]) {
+      for (const auto& m : h["models"]) EXPECT_TRUE(m["metric"].get<bool>()) << f.dump();
+    }
+  }
   // Bad depth input.
   ExpectFails(d.Args(pack, calib, images) + " --depth " + images, 3, "not a depth image");
   ExpectFails(d.Args(pack, calib, images) + " --depth " + (d.dir / "no_depth").string(), 3, "no_depth");
