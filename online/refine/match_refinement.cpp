@@ -583,12 +583,17 @@ bool InPoseRange(const SearchModels& models, int model, const RefinedMatch& r) {
   if (!(distance >= range.distance_min_m / (1 + kRangeDistanceSlack) && distance <= range.distance_max_m * (1 + kRangeDistanceSlack))) return false;
   const double latitude = std::asin(std::clamp(eye.z() / distance, -1.0, 1.0));
   if (latitude < range.latitude_min_rad - kRangeLatitudeSlackRad || latitude > range.latitude_max_rad + kRangeLatitudeSlackRad) return false;
+  // The longitude's slack is an angle on the sphere of views: nearer the pole it spans more
+  // longitude (at the pole all longitudes are one view).
+  const double cos_latitude = std::cos(latitude);
+  if (cos_latitude * M_PI <= kRangeLongitudeSlackRad) return true;
+  const double slack = kRangeLongitudeSlackRad / cos_latitude;
   const double span = range.longitude_max_rad - range.longitude_min_rad;
-  if (span >= 2 * M_PI - 2 * kRangeLongitudeSlackRad) return true;  // all round (with the slack)
+  if (span >= 2 * M_PI - 2 * slack) return true;  // all round (with the slack)
   // The longitude from the range's middle, in [-pi, pi).
   const double middle = 0.5 * (range.longitude_min_rad + range.longitude_max_rad);
   const double from_middle = std::remainder(std::atan2(eye.y(), eye.x()) - middle, 2 * M_PI);
-  return std::abs(from_middle) <= 0.5 * span + kRangeLongitudeSlackRad;
+  return std::abs(from_middle) <= 0.5 * span + slack;
 }
 
 std::size_t RefineKeptWithRivals(const SearchModels& models, const std::vector<Match>& matches, const std::function<const RefinedMatch&(std::size_t)>& ranked,

@@ -235,7 +235,7 @@ bool ReconcileWithDepth(const SearchModels& models, int model, const GradientLev
 // Whether a refined pose lies in the pack's pose range (SearchModels::pose_range), with slack:
 // its distance (camera to the centre the views look at) within kRangeDistanceSlack of the range's
 // ends, its latitude and longitude (of the camera about that centre, object frame) within their
-// slacks. The search tries only views of the range, but the refinement and the turns move poses
+// slacks (the longitude's an angle on the sphere of views: 15 / cos(latitude) of longitude). The search tries only views of the range, but the refinement and the turns move poses
 // freely, and clutter is often fitted best by the model made smaller, tilted off the table or
 // turned to where no view looks from (a stool's legs and top taken for a mug at 1.02 m with the
 // range ending at 0.9 m; pitchers tilted to 6-9 degrees of latitude with the range starting at

@@ -1199,11 +1199,23 @@ TEST(MatchRefinement, APoseOutsideThePacksPoseRangeIsRefutedAndNoRivalTakesItsPl
   EXPECT_FALSE(InPoseRange(models, 0, at(0, lat_hi + 6, 0.5)));
   EXPECT_TRUE(InPoseRange(models, 0, at(0, lat_lo - 4, 0.5)));
   EXPECT_FALSE(InPoseRange(models, 0, at(0, lat_lo - 6, 0.5)));
-  EXPECT_TRUE(InPoseRange(models, 0, at(lon + 14, 30, 0.5)));
-  EXPECT_FALSE(InPoseRange(models, 0, at(lon + 16, 30, 0.5)));
-  EXPECT_TRUE(InPoseRange(models, 0, at(-lon - 14, 30, 0.5)));
-  EXPECT_FALSE(InPoseRange(models, 0, at(-lon - 16, 30, 0.5)));
+  // The longitude's slack, 15 degrees on the sphere, is 15 / cos(latitude) of longitude: 15 at the
+  // equator, 17.3 at 30 degrees of latitude.
+  for (const double latitude : {0.0, 30.0}) {
+    SearchModels low = models;
+    low.pose_range.latitude_min_rad = -0.7;
+    const double slack = 15 / std::cos(latitude * M_PI / 180);
+    EXPECT_TRUE(InPoseRange(low, 0, at(lon + slack - 1, latitude, 0.5))) << latitude;
+    EXPECT_FALSE(InPoseRange(low, 0, at(lon + slack + 1, latitude, 0.5))) << latitude;
+    EXPECT_TRUE(InPoseRange(low, 0, at(-lon - slack + 1, latitude, 0.5))) << latitude;
+    EXPECT_FALSE(InPoseRange(low, 0, at(-lon - slack - 1, latitude, 0.5))) << latitude;
+  }
   EXPECT_FALSE(InPoseRange(models, 0, at(180, 30, 0.5)));
+  // At the pole every longitude is the same view.
+  SearchModels to_the_pole = models;
+  to_the_pole.pose_range.latitude_max_rad = M_PI / 2;
+  EXPECT_TRUE(InPoseRange(to_the_pole, 0, at(180, 89.9, 0.5)));
+  EXPECT_FALSE(InPoseRange(to_the_pole, 0, at(180, 60, 0.5)));
   // A range all round holds every longitude, and one that crosses +-180 degrees the ones beside it.
   SearchModels round = models;
   round.pose_range.longitude_min_rad = -M_PI;
