@@ -648,7 +648,6 @@ int Run(const Options& o) {
                              {"covariance", covariance},
                              {"time_s", seconds}};
       if (sc.ok) {
-        const Eigen::Vector3d ts = sc.camera_from_object.translation();
         auto estimate = [](const DisparityEstimate& e) -> nlohmann::json {
           if (!e.ok) return nullptr;
           return {{"disparity_px", e.disparity_px}, {"sigma_px", e.sigma_px}, {"quality", e.quality}, {"samples", e.samples}};
@@ -656,10 +655,6 @@ int Run(const Options& o) {
         line["stereo"] = {{"method", sc.method}, {"disparity_px", sc.disparity_px}, {"disparity_sigma_px", sc.disparity_sigma_px},
                           {"depth_m", sc.depth_m}, {"scale", sc.scale}, {"scale_sigma", sc.scale_sigma}, {"score", sc.score},
                           {"edges", estimate(sc.edges)}, {"ncc", estimate(sc.ncc)}};
-        // The pose in metres is the stereo one; the monocular one stays beside it.
-        line["t_mono_m"] = line["t_m"];
-        line["t_m"] = {ts.x(), ts.y(), ts.z()};
-        line["scale"] = sc.scale;
         if (const auto& rm = found[fi].right_mono) {
           const Eigen::Vector3d tr = rm->camera_from_object.translation();
           line["mono_right"] = {{"R", RowMajor(rm->camera_from_object.linear())},
@@ -671,15 +666,15 @@ int Run(const Options& o) {
       }
       if (const auto& seen = found[fi].depth) {
         // The object's size over the model's as the depth measures it, and the share of the
-        // points it sees through (at most kSeenThroughShare); the pose in metres is the
-        // monocular one scaled by it, which stays beside it.
+        // points it sees through (at most kSeenThroughShare).
         line["depth"] = {{"scale", seen->scale}, {"seen_through", seen->share()}, {"tested", seen->tested}};
-        if (const auto s = found[fi].MetricScale()) {
-          const Eigen::Vector3d tm = found[fi].MetricTranslation();
-          line["t_mono_m"] = line["t_m"];
-          line["t_m"] = {tm.x(), tm.y(), tm.z()};
-          line["scale"] = *s;
-        }
+      }
+      // The pose in metres, the stereo pair's or the depth's; the monocular one stays beside it.
+      if (const auto s = found[fi].MetricScale()) {
+        const Eigen::Vector3d tm = found[fi].MetricTranslation();
+        line["t_mono_m"] = line["t_m"];
+        line["t_m"] = {tm.x(), tm.y(), tm.z()};
+        line["scale"] = *s;
       }
       std::cout << JsonText(line) << "\n";
       Detection d;
