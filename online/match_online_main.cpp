@@ -69,7 +69,8 @@ struct Options {
   int obj_id = 0;  // > 0: every model is this object
   bool refine = true;
   bool up_turns = true;
-  double min_refined_score = 0.6;
+  double min_refined_score = kDefaultMinRefinedScore;
+  double min_place_score = kDefaultMinPlaceScore;
   float score_contrast = kDefaultScoreContrast;  // the refined score's contrast threshold (the search's: search.min_contrast)
   bool track = false;
   bool side_by_side = false;
@@ -101,6 +102,7 @@ nlohmann::json RunRecord(const Options& o) {
                   {"bop", o.bop.string()},
                   {"overlay", o.overlay.string()},
                   {"min_refined_score", o.min_refined_score},
+                  {"min_place_score", o.min_place_score},
                   {"score_contrast", o.score_contrast},
                   {"roll_min_deg", o.roll_min_deg},
                   {"roll_max_deg", o.roll_max_deg},
@@ -567,7 +569,7 @@ int Run(const Options& o) {
         // the stronger one, so that a model votes once per object.
         std::vector<Found> kept;
         for (auto& fd : out) {
-          if (fd.rm.pose.score < o.min_refined_score) continue;
+          if (!Reported(fd.rm.pose, o.min_refined_score, o.min_place_score)) continue;
           fd.m.box = PointsBox(ProjectedPoints(packs[pi]->camera, fd.rm));
           kept.push_back(std::move(fd));
         }
@@ -873,6 +875,11 @@ int main(int argc, char** argv) {
               app.add_option("--threads", o->threads, "threads (0: all cores)")->capture_default_str();
               app.add_flag("!--no-refine", o->refine, "skip the least-squares pose refinement");
               app.add_option("--min-refined-score", o->min_refined_score, "lowest score on the full image after refinement")
+                  ->capture_default_str()
+                  ->check(CLI::Range(0.0, 1.0));
+              app.add_option("--min-place-score", o->min_place_score,
+                             "lowest place score after refinement (the mean |cos|^16 of the edge points: points that agree to a few degrees; "
+                             "clutter that the model's edges only roughly fit scores low)")
                   ->capture_default_str()
                   ->check(CLI::Range(0.0, 1.0));
               app.add_option("--score-contrast", o->score_contrast,

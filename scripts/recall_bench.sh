@@ -48,3 +48,27 @@ for model in "${models[@]}"; do
     done
   done
 done
+# The target absent: each pack on the frames of the next model of another label (the last
+# occluder share), where its own object is not, so that every detection is a false positive
+# (clutter, or the other object taken for this one).
+label_of() { grep -o '"label": *"[^"]*"' "$1" | head -1 | sed -E 's/.*"([^"]*)"$/\1/'; }
+occlusions=${PROTOFIND_RECALL_OCCLUSIONS:-0 0.25}
+occlusion=${occlusions##* }
+for i in "${!models[@]}"; do
+  name=$(basename "${models[$i]}" .json)
+  other=""
+  for (( j = 1; j < ${#models[@]}; ++j )); do
+    candidate=${models[$(( (i + j) % ${#models[@]} ))]}
+    if [[ $(label_of "$candidate") != "$(label_of "${models[$i]}")" ]]; then
+      other=$(basename "$candidate" .json)
+      break
+    fi
+  done
+  [[ -n $other ]] || continue
+  set_dir="$out/$other/occlusion_$occlusion"
+  det="$out/$name/absent_on_$other.jsonl"
+  "$mo" --log-level warn --packs "$out/$name/pack.h5" --calib "$set_dir/calibration/camera.yml" --input "$set_dir/test/000001/rgb" \
+    --obj-id 1 > "$det"
+  detections=$(grep -c '"type":"detection"' "$det" || true)
+  echo "== $name's pack on $other's $frames frames (no $(label_of "${models[$i]}") there): $detections detections, all false positives"
+done

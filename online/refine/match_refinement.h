@@ -248,6 +248,31 @@ constexpr double kRangeLatitudeSlackRad = 5 * M_PI / 180;
 constexpr double kRangeLongitudeSlackRad = 15 * M_PI / 180;
 bool InPoseRange(const SearchModels& models, int model, const RefinedMatch& r);
 
+// The lowest final place score (RefinedPose::place_score: the mean |cos|^16 of the points at the
+// polished pose) of a detection match-online reports (--min-place-score), besides its score. A
+// model refined onto clutter finds an edge of about its direction under most of its points, so
+// Steger's mean |cos| gives it the score of a detection (edges of random directions give 2 / pi,
+// 0.64, where they are strong); few of them agree to a few degrees, which |cos|^16 counts (random
+// directions: 0.2). On the recall bench's frames with the target absent (each pack on the hidden
+// set of a model of another label), most of what is reported is such a fit: a stool's legs and top
+// or a box's edge and checks taken for a mug at 0.74-0.78. Chosen on seed 7's 300-frame sets
+// (which tuned nothing else here): the lowest place score of a right detection (MSPD <= 10 px)
+// was 0.393 (the YCB mug up to 25% hidden; the generated models 0.44-0.46; unoccluded 0.52 and
+// up), so 0.35 leaves a tenth of it. On fresh sets (seeds 31 / 23, hidden and unoccluded) recall
+// is the same on all sixteen, the hidden sets' false positives 28.0 / 23.3 -> 27.3 / 23.3 per 100
+// frames summed over the four, and with the target absent 12.3 / 11.4 -> 8.9 / 8.9 detections
+// per 100 frames (seed 7: 11.0 -> 8.5): the teapot's pack on the pitcher's frames 11 / 11 -> 1 / 0
+// in 300, the YCB mug's on the teapot's 23 / 13 -> 6 / 0; the generated mug's on the teapot's
+// 51 / 51 -> 43 / 48 and the pitcher's on the YCB mug's 62 / 62 -> 57 / 59 stay: a flower pot or
+// the other vessel fits them as well as a mug or pitcher of the pack's own would.
+inline constexpr double kDefaultMinPlaceScore = 0.35;
+// The lowest final score (Steger's) of a detection match-online reports (--min-refined-score).
+inline constexpr double kDefaultMinRefinedScore = 0.6;
+// Whether a kept detection's final pose is reported with those thresholds.
+inline bool Reported(const RefinedPose& p, double min_score = kDefaultMinRefinedScore, double min_place_score = kDefaultMinPlaceScore) {
+  return p.score >= min_score && p.place_score >= min_place_score;
+}
+
 // A kept detection's rivals: the ranking's score (RefineForRanking: a subset, few iterations)
 // often puts a view that RefineKeptMatch would take to the truth a few hundredths behind another
 // at the same place, most of all with the object partly hidden (YCB mug up to 25% hidden, 90

@@ -95,11 +95,12 @@ RefineOptions ContinuedAfter(const RefineOptions& o, int done);
 // partly hidden object's 0.64-0.72, whose hidden points count 0. So the places compete on a score
 // that counts a point in full only when it agrees to a few degrees (|cos|^16: 0.78 at 10 degrees,
 // 0.37 at 20, 0.1 at 30); not the views and turns of one place, whose telling points (a mug's
-// handle) are thin and agree less sharply (ChooseDetections, RefineKeptRivals); nor the
-// threshold. On fresh 300-frame hidden sets (seeds 31 / 23), recall at MSPD <= 10 px for YCB mug,
-// generated mug, teapot, pitcher went 0.850 / 0.843, 0.840 / 0.853, 0.940 / 0.963, 0.907 / 0.937
-// -> 0.867 / 0.887, 0.853 / 0.867, 0.947 / 0.963, 0.917 / 0.950; false positives per 100 frames
-// summed 40.4 / 37.3 -> 35.0 / 29.3. With the place score deciding among the views of one place
+// handle) are thin and agree less sharply (ChooseDetections, RefineKeptRivals). A detection is
+// reported only from kDefaultMinPlaceScore of it, well under its own objects' place scores. On
+// fresh 300-frame hidden sets (seeds 31 / 23), recall at MSPD <= 10 px for YCB mug, generated mug,
+// teapot, pitcher went 0.850 / 0.843, 0.840 / 0.853, 0.940 / 0.963, 0.907 / 0.937 -> 0.867 /
+// 0.887, 0.853 / 0.867, 0.947 / 0.963, 0.917 / 0.950; false positives per 100 frames summed 40.4 /
+// 37.3 -> 35.0 / 29.3. With the place score deciding among the views of one place
 // too, seed 31 summed 3.577 and the recall bench's unoccluded YCB mug lost a frame to a turn 15
 // degrees off. Powers 2 / 4 / 8 / 32 (that way, seed 31): 3.547 / 3.561 / 3.563 / 3.574 against
 // 16's 3.577 (3.537 before).

@@ -140,7 +140,7 @@ int main(int argc, char** argv) {
       const auto pyramid = BuildGradientPyramid(f.image, PyramidOptionsForMatching(levels, o.min_contrast));
       stages->pyramid += Seconds(t);
       o.num_matches = 1;
-      double best = -1;
+      bool reported = false;
       Eigen::Vector2d at(-1e9, -1e9);
       t = std::chrono::steady_clock::now();
       const auto matches = Search(models, pyramid, SearchOptionsForRefinement(o));
@@ -156,13 +156,14 @@ int main(int argc, char** argv) {
       if (!chosen_ones.empty()) {
         const std::size_t chosen = chosen_ones.front();
         RefinedMatch kept;
-        RefineKeptWithRivals(models, matches, [&](std::size_t i) -> const RefinedMatch& { return all[i]; }, chosen, o.max_overlap, pyramid[0], k, turns, &kept);
-        best = kept.pose.score;
+        reported = RefineKeptWithRivals(models, matches, [&](std::size_t i) -> const RefinedMatch& { return all[i]; }, chosen, o.max_overlap, pyramid[0], k, turns,
+                                        &kept) != kRefuted &&
+                   Reported(kept.pose);
         at = k.Project(kept.pose.camera_from_object * centre);
       }
       stages->refine += Seconds(t);
       stages->made += pyramid[0].MadeShare();
-      return best >= 0.6 && (at - truth_px(f)).norm() <= 10;
+      return reported && (at - truth_px(f)).norm() <= 10;
     };
     // The frames one after the other, or (`in_flight` > 1) as match-online's stream: up to that
     // many frames matched at once, their threads shared.

@@ -124,6 +124,7 @@ TEST(MatchOnline, FindsRenderedObjectsAndWritesJsonLinesBopAndOverlays) {
     // Matches a little under --min-refined-score (0.6) go on to the up-axis turns; the
     // threshold holds after them.
     EXPECT_GE(j["score"].get<double>(), 0.6) << line;
+    EXPECT_GE(j["place_score"].get<double>(), kDefaultMinPlaceScore) << line;
     lines++;
   }
   EXPECT_GE(lines, 3) << r.output;
@@ -137,6 +138,7 @@ TEST(MatchOnline, FindsRenderedObjectsAndWritesJsonLinesBopAndOverlays) {
   EXPECT_FALSE(run["tool_version"].get<std::string>().empty());
   EXPECT_EQ(run["options"]["bop"], (d.dir / "det.csv").string());
   EXPECT_EQ(run["options"]["place_views"], 16);
+  EXPECT_EQ(run["options"]["min_place_score"], kDefaultMinPlaceScore);
   ASSERT_EQ(run["inputs"].size(), 2u);
   EXPECT_EQ(run["inputs"][0]["role"], "pack");
   EXPECT_EQ(run["inputs"][0]["sha256"], Sha256File(d.dir / "pack.h5"));
@@ -221,6 +223,7 @@ TEST(MatchOnline, BadInputGivesClearMessages) {
   ExpectFails(d.Args(pack, calib, image) + " --obj-ids 1 2", 2, "--obj-ids: 2 given for the packs' 1 model");
   ExpectFails(d.Args(pack, calib, image) + " --obj-ids 0", 2, "--obj-ids: 0 is not a positive obj_id");
   ExpectFails(d.Args(pack, calib, image) + " --obj-id -3", 2, "--obj-id: -3");
+  ExpectFails(d.Args(pack, calib, image) + " --min-place-score 1.5", 2, "--min-place-score");
   ExpectFails(d.Args(pack, calib, image) + " --obj-id 2 --obj-ids 2", 2, "give one of them");
   ExpectFails(d.Args(pack, calib, image) + " --min-score 2", 2, "min-score");
   ExpectFails(d.Args(pack, calib, image) + " --score-contrast -1", 2, "--score-contrast");

@@ -651,6 +651,32 @@ TEST(PoseRefinement, PlaceScoreCountsPointsThatAgreeToAFewDegrees) {
   EXPECT_NEAR(off.place_score, w * std::pow(std::cos(10 * M_PI / 180), kPlaceScorePower), 0.01);
 }
 
+TEST(MatchRefinement, AModelFittedToTextureScoresLikeADetectionButIsNotReported) {
+  // On a texture of edges in every direction, the teapot's edge points refined from where it
+  // would be find an edge of about their direction nearly everywhere: Steger's mean |cos| gives
+  // that pose the score of a detection. Few of them agree to a few degrees, so its place score
+  // stays low and the pose is not reported (Reported); the teapot itself, rendered there, is.
+  Fixture& f = Shared();
+  const SearchModels models(f.pack, "pack");
+  const auto& finest = models.models[0].levels.front();
+  cv::Mat texture(f.range.camera.height, f.range.camera.width, CV_8UC3);
+  cv::RNG rng(5);
+  rng.fill(texture, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(texture, texture, {0, 0}, 1.0);
+  const GradientLevel on_texture = BuildGradientPyramid(texture, {1, 10.f})[0];
+  for (std::size_t v : {std::size_t(5), finest.views.size() / 2, finest.views.size() - 3}) {
+    const Eigen::Isometry3d truth = finest.views[v].camera_from_object;
+    const std::vector<EdgePoint> points = ViewEdgePoints(finest.views[v], 0);
+    const RefinedPose object = RefinePose(points, BuildGradientPyramid(f.Frame(truth), {1, 10.f})[0], f.range.camera, truth);
+    const RefinedPose clutter = RefinePose(points, on_texture, f.range.camera, truth);
+    EXPECT_TRUE(Reported(object)) << "view " << v << ": score " << object.score << ", place score " << object.place_score;
+    // (0.62-0.67 against the object's 0.75-0.85; place scores 0.20-0.22 against 0.56-0.63)
+    EXPECT_GE(clutter.score, kDefaultMinRefinedScore) << "view " << v;
+    EXPECT_LT(clutter.place_score, kDefaultMinPlaceScore) << "view " << v << ": place score " << clutter.place_score;
+    EXPECT_FALSE(Reported(clutter)) << "view " << v;
+  }
+}
+
 TEST(PoseRefinement, PullsPerturbedPosesOntoTheImageEdges) {
   Fixture& f = Shared();
   const SearchModels models(f.pack, "pack");
