@@ -4,7 +4,8 @@
 # the size is given), once unoccluded and once with an occluder hiding up to 25% of the target;
 # match-online with its defaults, with the depth of an RGB-D camera (--depth: the renderer's with
 # noise, depth_sensor/) and with --no-up-turns, judged by eval at MSPD <= 10 px, with the false
-# positives per 100 frames.
+# positives per 100 frames; then each pack on another label's frames (its target absent), with
+# and without the depth.
 #   scripts/recall_bench.sh [OUT_DIR] [FRAMES] [CLASS...]   (defaults: recall-bench-output 30 mug teapot pitcher)
 #   PROTOFIND_RECALL_SEED  the scenes' seed (default 7; the 90-frame sets of the issue notes: 11;
 #                          the matcher's settings were tuned on those two: for figures it has not
@@ -66,9 +67,15 @@ for i in "${!models[@]}"; do
   done
   [[ -n $other ]] || continue
   set_dir="$out/$other/occlusion_$occlusion"
-  det="$out/$name/absent_on_$other.jsonl"
-  "$mo" --log-level warn --packs "$out/$name/pack.h5" --calib "$set_dir/calibration/camera.yml" --input "$set_dir/test/000001/rgb" \
-    --obj-id 1 > "$det"
-  detections=$(grep -c '"type":"detection"' "$det" || true)
-  echo "== $name's pack on $other's $frames frames (no $(label_of "${models[$i]}") there): $detections detections, all false positives"
+  echo "== $name's pack on $other's $frames frames (no $(label_of "${models[$i]}") there): every detection a false positive"
+  variants=("" "--depth")
+  [[ ${PROTOFIND_RECALL_DEFAULTS_ONLY:-0} == 1 ]] && variants=("")
+  for flags in "${variants[@]}"; do
+    args=$flags
+    [[ $flags == --depth ]] && args="--depth $set_dir/test/000001/depth_sensor --depth-scale 0.1"
+    det="$out/$name/absent_on_$other$flags.jsonl"
+    "$mo" --log-level warn --packs "$out/$name/pack.h5" --calib "$set_dir/calibration/camera.yml" --input "$set_dir/test/000001/rgb" \
+      --obj-id 1 $args > "$det"
+    echo "match-online ${flags:-(defaults)}: $(grep -c '"type":"detection"' "$det" || true) detections"
+  done
 done
