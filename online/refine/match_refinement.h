@@ -239,11 +239,19 @@ bool ReconcileWithDepth(const SearchModels& models, int model, const GradientLev
 // freely, and clutter is often fitted best by the model made smaller, tilted off the table or
 // turned to where no view looks from (a stool's legs and top taken for a mug at 1.02 m with the
 // range ending at 0.9 m; pitchers tilted to 6-9 degrees of latitude with the range starting at
-// 20). The slacks are the largest errors of right detections (MSPD <= 10 px) on the fresh seed-31
-// hidden sets, with a margin: distance 7%, latitude 3.4 degrees, longitude 14 (a mug's turn).
+// 20). The angles' slacks are the largest errors of right detections (MSPD <= 10 px) on the
+// fresh seed-31 hidden sets, with a margin: latitude 3.4 degrees, longitude 14 (a mug's turn).
 // With the rivals tried after it (RefineKeptRivals), 5% / 5 / 5 degrees gave those sets 3.597 /
-// 31.0 against these slacks' 3.597 / 31.4.
-constexpr double kRangeDistanceSlack = 0.08;
+// 31.0 against 8% / 5 / 15's 3.597 / 31.4. The distance's slack was 8% (the largest distance
+// error, 7%), but what it must let through is a right detection's distance beyond the range's
+// ends, which is less: on seed 7's 300-frame sets (hidden and unoccluded) 1% lost one frame in
+// 300 of three of the four, 2% none; 3% kept every set's recall but one frame of seed 23's hidden
+// generated mug and took the frames with the target absent (the recall bench's last lines) from
+// 102 / 107 / 107 to 80 / 82 / 80 detections (seeds 7 / 31 / 23; the pitcher's pack fits a mug
+// as a pitcher at the range's far end: 51-59 -> 37-42): a vessel of another size fitted as the
+// pack's object stands beyond the range. Latitude 3 degrees gave seed 7's absent frames 71, but
+// 1.5 lost a right detection: kept at 5.
+constexpr double kRangeDistanceSlack = 0.03;
 constexpr double kRangeLatitudeSlackRad = 5 * M_PI / 180;
 constexpr double kRangeLongitudeSlackRad = 15 * M_PI / 180;
 bool InPoseRange(const SearchModels& models, int model, const RefinedMatch& r);

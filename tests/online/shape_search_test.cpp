@@ -1215,12 +1215,13 @@ TEST(MatchRefinement, APoseOutsideThePacksPoseRangeIsRefutedAndNoRivalTakesItsPl
     ASSERT_TRUE(InPoseRange(models, 0, r)) << v.longitude_rad << " " << v.latitude_rad << " " << v.distance_m;
   }
   // The fixture's range: longitude +-0.6 rad (34.4 deg), latitude 0.3-0.7 rad (17.2-40.1 deg),
-  // distance 0.45-0.6 m; the slacks 8%, 5 and 15 degrees.
+  // distance 0.45-0.6 m; the slacks 3%, 5 and 15 degrees.
   const double lon = 0.6 * 180 / M_PI, lat_lo = 0.3 * 180 / M_PI, lat_hi = 0.7 * 180 / M_PI;
-  EXPECT_TRUE(InPoseRange(models, 0, at(0, 30, 0.6 * 1.07)));
-  EXPECT_FALSE(InPoseRange(models, 0, at(0, 30, 0.6 * 1.09)));
-  EXPECT_TRUE(InPoseRange(models, 0, at(0, 30, 0.45 / 1.07)));
-  EXPECT_FALSE(InPoseRange(models, 0, at(0, 30, 0.45 / 1.09)));
+  ASSERT_EQ(kRangeDistanceSlack, 0.03);
+  EXPECT_TRUE(InPoseRange(models, 0, at(0, 30, 0.6 * 1.025)));
+  EXPECT_FALSE(InPoseRange(models, 0, at(0, 30, 0.6 * 1.035)));
+  EXPECT_TRUE(InPoseRange(models, 0, at(0, 30, 0.45 / 1.025)));
+  EXPECT_FALSE(InPoseRange(models, 0, at(0, 30, 0.45 / 1.035)));
   EXPECT_TRUE(InPoseRange(models, 0, at(0, lat_hi + 4, 0.5)));
   EXPECT_FALSE(InPoseRange(models, 0, at(0, lat_hi + 6, 0.5)));
   EXPECT_TRUE(InPoseRange(models, 0, at(0, lat_lo - 4, 0.5)));
