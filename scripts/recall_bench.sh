@@ -24,14 +24,23 @@ classes=("$@")
 "$root/scripts/build.sh" >/dev/null
 pf="$build/offline/protofind"
 mo="$build/online/match-online"
+occlusions=${PROTOFIND_RECALL_OCCLUSIONS:-0 0.25}
 mkdir -p "$out"
 "$root/scripts/pose_range.sh" 0.5 0.9 > "$out/range.yaml"
 mapfile -t models < <("$root/scripts/bench_models.sh" "$out" "${classes[@]}")
+# match_set PACK SET_DIR FLAGS OUT: match-online on a set's frames with a variant's flags ("",
+# --depth: the sensor's depth, 16-bit PNGs in units of scene_camera.json's depth_scale, 0.1 mm;
+# --no-up-turns), the detections into OUT.
+match_set() {
+  local args=$3
+  [[ $3 == --depth ]] && args="--depth $2/test/000001/depth_sensor --depth-scale 0.1"
+  "$mo" --log-level warn --packs "$1" --calib "$2/calibration/camera.yml" --input "$2/test/000001/rgb" --obj-id 1 $args > "$4"
+}
 for model in "${models[@]}"; do
   name=$(basename "$model" .json)
   dir="$out/$name"
   "$pf" --log-level warn build-views --models "$model" --pose-range "$out/range.yaml" --out "$dir/pack.h5" --max-views-per-level 20000 >/dev/null
-  for occlusion in ${PROTOFIND_RECALL_OCCLUSIONS:-0 0.25}; do
+  for occlusion in $occlusions; do
     set_dir="$dir/occlusion_$occlusion"
     "$pf" --log-level warn render-scenes --models "$model" --pose-range "$out/range.yaml" --out "$set_dir" --frames "$frames" --seed "${PROTOFIND_RECALL_SEED:-7}" \
       --clutter 3 --occlusion "$occlusion" --scale-range 1 1 --depth-noise "${PROTOFIND_RECALL_DEPTH_NOISE:-0.003}" >/dev/null
@@ -39,11 +48,7 @@ for model in "${models[@]}"; do
     variants=("" "--depth" "--no-up-turns")
     [[ ${PROTOFIND_RECALL_DEFAULTS_ONLY:-0} == 1 ]] && variants=("")
     for flags in "${variants[@]}"; do
-      args=$flags
-      # The sensor's depth: 16-bit PNGs in units of scene_camera.json's depth_scale (0.1 mm).
-      [[ $flags == --depth ]] && args="--depth $set_dir/test/000001/depth_sensor --depth-scale 0.1"
-      "$mo" --log-level warn --packs "$dir/pack.h5" --calib "$set_dir/calibration/camera.yml" --input "$set_dir/test/000001/rgb" \
-        --obj-id 1 $args > "$set_dir/det$flags.jsonl"
+      match_set "$dir/pack.h5" "$set_dir" "$flags" "$set_dir/det$flags.jsonl"
       echo "match-online ${flags:-(defaults)}:"
       "$pf" --log-level warn eval --gt "$set_dir" --detections "$set_dir/det$flags.jsonl" | grep -E "^(all|object)|recall at (MSPD|VSD)|time per"
     done
@@ -53,7 +58,6 @@ done
 # occluder share), where its own object is not, so that every detection is a false positive
 # (clutter, or the other object taken for this one).
 label_of() { grep -o '"label": *"[^"]*"' "$1" | head -1 | sed -E 's/.*"([^"]*)"$/\1/'; }
-occlusions=${PROTOFIND_RECALL_OCCLUSIONS:-0 0.25}
 occlusion=${occlusions##* }
 for i in "${!models[@]}"; do
   name=$(basename "${models[$i]}" .json)
@@ -71,11 +75,8 @@ for i in "${!models[@]}"; do
   variants=("" "--depth")
   [[ ${PROTOFIND_RECALL_DEFAULTS_ONLY:-0} == 1 ]] && variants=("")
   for flags in "${variants[@]}"; do
-    args=$flags
-    [[ $flags == --depth ]] && args="--depth $set_dir/test/000001/depth_sensor --depth-scale 0.1"
     det="$out/$name/absent_on_$other$flags.jsonl"
-    "$mo" --log-level warn --packs "$out/$name/pack.h5" --calib "$set_dir/calibration/camera.yml" --input "$set_dir/test/000001/rgb" \
-      --obj-id 1 $args > "$det"
+    match_set "$out/$name/pack.h5" "$set_dir" "$flags" "$det"
     echo "match-online ${flags:-(defaults)}: $(grep -c '"type":"detection"' "$det" || true) detections"
   done
 done
